@@ -1,0 +1,246 @@
+"""The TD3-style actor-critic update that A-SILfD and every TD3 / REDQ baseline specialise.
+
+Deterministic actor π_θ, critic ensemble Q_φ1..Q_φN with targets, and per critic update
+(Fujimoto et al. 2018, "Addressing Function Approximation Error in Actor-Critic Methods";
+Chen et al. 2021, "Randomized Ensembled Double Q-Learning", REDQ):
+
+    ã  = clip(π_θ'(s') + clip(ε, −c, c), −limit, limit),   ε ~ N(0, σ²)
+    y  = r + γ (1 − terminal) · min_{i ∈ M} Q_φi'(s', ã),    M: M of the N targets, redrawn
+    L_critic = mean_{i, batch} (Q_φi(s, a) − y)²
+
+and every ``policy_delay`` critic updates (TD3's delayed policy update)
+
+    L_actor = −mean_batch Q(s, π_θ(s))     Q = mean of all N critics (REDQ) or Q_φ1 (TD3)
+    θ' ← τθ + (1−τ)θ',  φ_i' ← τφ_i + (1−τ)φ_i'
+
+Subclasses change the parts that differ by overriding ``sample_batch`` (where the batch comes
+from) and ``actor_loss`` (what the policy minimises). TD3 is N = M = 2 with ``actor_q="first"``;
+REDQ-TD3 is N = 10, M = 2 with ``actor_q="mean"``.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from algorithms.base import Algorithm, Batch, Demonstrations, Transition
+from algorithms.buffers import ReplayBuffer, to_batch
+from algorithms.networks import Actor, CriticEnsemble, soft_update
+
+ACTOR_Q = ("mean", "first")
+
+
+@dataclass(frozen=True)
+class ActorCriticConfig:
+    hidden: tuple[int, ...] = (256, 256)
+    """hidden layer sizes of actor and critics (the paper's text: a single layer of 256)"""
+    num_critics: int = 10
+    """N, critics in the ensemble"""
+    num_target_critics: int = 2
+    """M, target critics drawn at random for each target's min"""
+    actor_q: str = "mean"
+    """what the actor maximises: 'mean' of all N critics (REDQ) or the 'first' critic (TD3)"""
+    utd: int = 1
+    """critic updates per environment step (update-to-data ratio; the REDQ paper uses 20)"""
+    policy_delay: int = 2
+    """critic updates between actor and target-network updates (TD3's delay; 1: every update)"""
+    gamma: float = 0.99
+    """discount γ"""
+    tau: float = 0.005
+    """Polyak coefficient τ for the target networks"""
+    batch_size: int = 256
+    """mini-batch size b"""
+    actor_lr: float = 1e-3
+    """actor Adam learning rate"""
+    critic_lr: float = 1e-3
+    """critic Adam learning rate"""
+    target_noise: float = 0.2
+    """σ of the target policy smoothing noise, as a fraction of the action limit"""
+    target_noise_clip: float = 0.5
+    """c, clip of the target policy noise, as a fraction of the action limit"""
+    exploration_noise: float = 0.1
+    """σ of the Gaussian exploration noise, as a fraction of the action limit"""
+    start_steps: int = 10_000
+    """environment steps with uniformly random actions before the policy acts"""
+    buffer_capacity: int = 1_000_000
+    """capacity of the sample replay buffer B_m"""
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.num_target_critics <= self.num_critics:
+            raise ValueError(
+                f"num_target_critics (M={self.num_target_critics}) must be between 1 and "
+                f"num_critics (N={self.num_critics})"
+            )
+        if self.actor_q not in ACTOR_Q:
+            raise ValueError(f"actor_q {self.actor_q!r} is not one of {ACTOR_Q}")
+        for name in ("utd", "policy_delay", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+
+class ActorCritic(Algorithm):
+    """Deterministic actor + critic ensemble, trained online from its own replay buffer B_m."""
+
+    Config = ActorCriticConfig
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        act_limit: float,
+        cfg: ActorCriticConfig,
+        seed: int,
+        device: str | torch.device = "cpu",
+    ):
+        self.cfg = cfg
+        self.obs_dim, self.act_dim, self.act_limit = obs_dim, act_dim, act_limit
+        self.device = torch.device(device)
+        torch.manual_seed(seed)  # network initialisation
+        self.rng = np.random.default_rng(seed)  # batch indices, exploration
+        self.torch_rng = torch.Generator(device=self.device).manual_seed(seed)  # target noise, M
+
+        self.actor = Actor(obs_dim, act_dim, cfg.hidden, act_limit).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critics = CriticEnsemble(obs_dim, act_dim, cfg.hidden, cfg.num_critics).to(self.device)
+        self.critics_target = copy.deepcopy(self.critics).requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr)
+        self.replay = ReplayBuffer(obs_dim, act_dim, cfg.buffer_capacity)
+
+        self.env_steps = 0
+        self.critic_updates = 0
+
+    # ----------------------------------------------------------------- acting and storing
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+        return {}
+
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        limit = self.act_limit
+        if explore and self.env_steps < self.cfg.start_steps:
+            return self.rng.uniform(-limit, limit, self.act_dim).astype(np.float32)
+        with torch.no_grad():
+            obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
+            action = self.actor(obs_t).cpu().numpy()
+        if explore:
+            noise = self.rng.normal(0.0, self.cfg.exploration_noise * limit, self.act_dim)
+            action = np.clip(action + noise, -limit, limit)
+        return action.astype(np.float32)
+
+    def observe(self, transition: Transition) -> None:
+        self.replay.add(transition)
+        self.env_steps += 1
+
+    def end_episode(self) -> None:
+        pass
+
+    # ----------------------------------------------------------------- learning
+    def ready(self) -> bool:
+        """Updates start once B_m holds more than one batch (Algorithm 1, line 9)."""
+        return len(self.replay) > self.cfg.batch_size
+
+    def sample_batch(self) -> Batch:
+        idx = self.replay.sample_indices(self.rng, self.cfg.batch_size)
+        return to_batch([self.replay.gather(idx)], self.device)
+
+    def update(self) -> dict[str, float]:
+        if not self.ready():
+            return {}
+        metrics: dict[str, float] = {}
+        for _ in range(self.cfg.utd):
+            batch = self.sample_batch()
+            metrics.update(self.update_critics(batch))
+            self.critic_updates += 1
+            # Delayed policy updates: actor and every target network move together.
+            if self.critic_updates % self.cfg.policy_delay == 0:
+                metrics.update(self.update_actor(batch))
+                soft_update(self.critics_target, self.critics, self.cfg.tau)
+                soft_update(self.actor_target, self.actor, self.cfg.tau)
+        return metrics
+
+    def target_members(self) -> torch.Tensor:
+        """The random subset M of target critics for one update."""
+        n, m = self.cfg.num_critics, self.cfg.num_target_critics
+        if m == n:
+            return torch.arange(n, device=self.device)
+        return torch.randperm(n, generator=self.torch_rng, device=self.device)[:m]
+
+    def td_target(self, batch: Batch) -> torch.Tensor:
+        cfg, limit = self.cfg, self.act_limit
+        with torch.no_grad():
+            # Target policy smoothing: clipped Gaussian noise on the target action.
+            eps = torch.randn(
+                batch.actions.shape, generator=self.torch_rng, device=self.device
+            ) * (cfg.target_noise * limit)
+            eps = eps.clamp(-cfg.target_noise_clip * limit, cfg.target_noise_clip * limit)
+            next_action = (self.actor_target(batch.next_obs) + eps).clamp(-limit, limit)
+            q_next = self.critics_target(batch.next_obs, next_action, self.target_members())
+            q_next_min = q_next.min(dim=0).values  # (B,) min over the subset M
+            # Bootstrap through time-limit truncation; only termination cuts the return.
+            return batch.rewards + cfg.gamma * (1.0 - batch.terminals) * q_next_min
+
+    def update_critics(self, batch: Batch) -> dict[str, float]:
+        y = self.td_target(batch)  # (B,)
+        q = self.critics(batch.obs, batch.actions)  # (N, B)
+        assert q.shape == (self.cfg.num_critics, len(y)), q.shape
+        critic_loss = ((q - y) ** 2).mean()
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        return {"losses/critic": critic_loss.item(), "losses/q_mean": q.mean().item()}
+
+    def policy_q(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Q(s, a) as the actor sees it, (B,). Critic parameters get no gradient."""
+        if self.cfg.actor_q == "first":
+            first = torch.zeros(1, dtype=torch.long, device=self.device)
+            return self.critics(obs, action, first, detach_params=True)[0]
+        return self.critics(obs, action, detach_params=True).mean(dim=0)
+
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+        q_pi = self.policy_q(batch.obs, self.actor(batch.obs))
+        return -q_pi.mean(), {}
+
+    def update_actor(self, batch: Batch) -> dict[str, float]:
+        loss, metrics = self.actor_loss(batch)
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.actor_optimizer.step()
+        return {"losses/actor": loss.item(), **metrics}
+
+    # ----------------------------------------------------------------- logging and state
+    def stats(self) -> dict[str, float]:
+        return {"buffer/size_m": float(len(self.replay))}
+
+    def actor_state_dict(self) -> dict[str, torch.Tensor]:
+        return self.actor.state_dict()
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critics": self.critics.state_dict(),
+            "critics_target": self.critics_target.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "replay": self.replay.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": self.torch_rng.get_state(),
+            "env_steps": self.env_steps,
+            "critic_updates": self.critic_updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critics.load_state_dict(state["critics"])
+        self.critics_target.load_state_dict(state["critics_target"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.replay.load_state_dict(state["replay"])
+        self.rng.bit_generator.state = state["rng"]
+        self.torch_rng.set_state(state["torch_rng"])
+        self.env_steps = int(state["env_steps"])
+        self.critic_updates = int(state["critic_updates"])

@@ -1,0 +1,187 @@
+"""A-SILfD: Accelerating Self-Imitation Learning from Demonstrations via Policy Constraints and
+Q-Ensemble (Chen et al., AAMAS 2023). Authors' implementation: github.com/ccclll777/A-SILfD.
+
+On top of the shared ensemble update (``actor_critic.py``, REDQ-TD3):
+
+1. Two buffers. B_e starts with the demonstrations; after every episode the trajectory buffer
+   B_ς is offered to B_e and admitted when its return earns it (``ExperienceBuffer``). B_m holds
+   every online transition.
+2. Each mini-batch of b transitions holds exactly round(α·b) from B_e and the rest from B_m.
+3. The policy is constrained towards the batch's actions (Eq. 13, 17), with λ decaying over
+   training (``schedules.py``). Over the mixed batch, with Q̄ = mean of the N critics:
+
+       authors' form (default):  L_π = −mean(Q̄(s, π(s))) / mean|Q̄|  +  λ · mean((π(s) − a)²)
+       paper's form (raw):       L_π = −mean(Q̄(s, π(s)))            +  λ · mean(‖π(s) − a‖²)
+
+   where mean|Q̄| is detached (as in TD3+BC), so the Q term has unit scale and λ is comparable
+   across tasks.
+
+Departures from the authors' code (see DESIGN.md): they clear B_ς only when an episode is
+admitted, so an admitted "trajectory" also carries every rejected episode before it; ours
+admits exactly the episode that earned it (``authors_trajectory_bug=True`` reproduces theirs).
+Their batch sampling used Python's unseeded ``random``; ours is seeded and deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+
+from algorithms.actor_critic import ActorCritic, ActorCriticConfig
+from algorithms.base import Batch, Demonstrations, Transition
+from algorithms.buffers import ExperienceBuffer, TrajectoryBuffer, to_batch
+from algorithms.schedules import LambdaSchedule
+
+POLICY_LOSSES = ("normalised", "raw")
+
+# The authors' per-task settings: λ floor and the fixed admission threshold r_max·T/scale.
+AUTHORS_TASK_DEFAULTS: dict[str, dict[str, float]] = {
+    "Hopper": {"lambda_min": 0.2, "be_return_threshold": 6.918 * 1000 / 4},
+    "Walker2d": {"lambda_min": 0.1, "be_return_threshold": 10.271 * 1000 / 3},
+    "HalfCheetah": {"lambda_min": 0.0, "be_return_threshold": 15.743 * 1000 / 5},
+    "Ant": {"lambda_min": 0.1, "be_return_threshold": 6.918 * 1000 / 2},
+}
+
+
+@dataclass(frozen=True)
+class ASILfDConfig(ActorCriticConfig):
+    ratio: float = 0.25
+    """α, the share of each mini-batch drawn from B_e"""
+    constraint: bool = True
+    """the policy constraint λ·(π(s) − a)²; False gives λ ≡ 0 (the paper's Figure 5 ablation)"""
+    policy_loss: str = "normalised"
+    """'normalised' (authors: Q term divided by mean|Q̄|) or 'raw' (the paper's Eq. 17)"""
+    lambda_schedule: str = "step"
+    """λ schedule: step (authors), linear, exponential, cosine, constant"""
+    lambda0: float = 1.0
+    """λ at the first step"""
+    lambda_min: float = 0.2
+    """λ floor (task defaults: Hopper 0.2, Walker2d 0.1, Ant 0.1, HalfCheetah 0.0)"""
+    lambda_decrement: float = 0.02
+    """step schedule: drop of λ each interval"""
+    lambda_interval: int = 1000
+    """step schedule: environment steps between drops"""
+    lambda_horizon: int = 200_000
+    """linear/exponential/cosine schedules: steps from λ₀ to λ_min"""
+    be_policy: str = "authors"
+    """B_e admission: 'authors' (score list or fixed threshold, never evicts) or 'best_k' (paper)"""
+    be_capacity: int = 10
+    """K: returns tracked (authors) or trajectories kept (best_k)"""
+    be_return_threshold: float | None = 6.918 * 1000 / 4
+    """authors' policy: admit any trajectory whose return exceeds this (None: no such rule)"""
+    be_max_transitions: int = 1_000_000
+    """B_e storage for the authors' policy"""
+    authors_trajectory_bug: bool = False
+    """fidelity switch: clear B_ς only on admission, as the authors' code does (see docstring)"""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 0.0 <= self.ratio < 1.0:
+            raise ValueError(f"ratio must be in [0, 1), got {self.ratio}")
+        if self.policy_loss not in POLICY_LOSSES:
+            raise ValueError(f"policy_loss {self.policy_loss!r} is not one of {POLICY_LOSSES}")
+        self.schedule()  # validates the schedule fields
+
+    def schedule(self) -> LambdaSchedule:
+        if not self.constraint:
+            return LambdaSchedule(kind="constant", lambda0=0.0, lambda_min=0.0)
+        return LambdaSchedule(
+            kind=self.lambda_schedule,
+            lambda0=self.lambda0,
+            lambda_min=self.lambda_min,
+            decrement=self.lambda_decrement,
+            interval=self.lambda_interval,
+            horizon=self.lambda_horizon,
+        )
+
+
+class ASILfD(ActorCritic):
+    name = "asilfd"
+    uses_demos = True
+    Config = ASILfDConfig
+    cfg: ASILfDConfig
+
+    def __init__(self, obs_dim: int, act_dim: int, act_limit: float, cfg: ASILfDConfig, seed: int,
+                 device: str | torch.device = "cpu"):
+        super().__init__(obs_dim, act_dim, act_limit, cfg, seed, device)
+        self.lambda_schedule = cfg.schedule()
+        self.experience = ExperienceBuffer(
+            obs_dim,
+            act_dim,
+            policy=cfg.be_policy,
+            capacity=cfg.be_capacity,
+            return_threshold=cfg.be_return_threshold,
+            max_transitions=cfg.be_max_transitions,
+        )
+        self.trajectory = TrajectoryBuffer()
+        self.experience_batch_size = round(cfg.ratio * cfg.batch_size)
+
+    @property
+    def lam(self) -> float:
+        return self.lambda_schedule(self.env_steps)
+
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+        if demos is not None:
+            self.experience.add_demonstrations(demos)
+        return {}
+
+    def observe(self, transition: Transition) -> None:
+        super().observe(transition)
+        self.trajectory.add(transition)
+
+    def end_episode(self) -> None:
+        admitted = self.experience.offer(self.trajectory.episode_return, self.trajectory.arrays())
+        if admitted or not self.cfg.authors_trajectory_bug:
+            self.trajectory.clear()
+        else:
+            self.trajectory.episode_return = 0.0  # their episode return still restarts
+
+    def sample_batch(self) -> Batch:
+        # Exactly round(α·b) transitions from B_e, the rest from B_m, in one batch.
+        n_e = self.experience_batch_size if len(self.experience) else 0
+        idx_e = self.experience.storage.sample_indices(self.rng, n_e) if n_e else None
+        idx_m = self.replay.sample_indices(self.rng, self.cfg.batch_size - n_e)
+        parts = [self.replay.gather(idx_m)]
+        if idx_e is not None:
+            parts.insert(0, self.experience.storage.gather(idx_e))
+        return to_batch(parts, self.device)
+
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+        pi = self.actor(batch.obs)  # (B, act_dim)
+        q_pi = self.policy_q(batch.obs, pi)  # (B,) mean of the N critics
+        assert pi.shape == batch.actions.shape and q_pi.shape == (len(pi),)
+        lam = self.lam
+        if self.cfg.policy_loss == "normalised":
+            q_term = -q_pi.mean() / q_pi.abs().mean().detach()
+            bc_term = ((pi - batch.actions) ** 2).mean()
+        else:
+            q_term = -q_pi.mean()
+            bc_term = ((pi - batch.actions) ** 2).sum(dim=-1).mean()
+        return q_term + lam * bc_term, {"losses/bc": bc_term.item()}
+
+    def stats(self) -> dict[str, float]:
+        be = self.experience
+        return {
+            **super().stats(),
+            "charts/lambda": self.lam,
+            "buffer/size_e": float(len(be)),
+            "buffer/r_min": float(be.r_min),
+            "buffer/mean_return_e": be.mean_return,
+            "buffer/insertions": float(be.insertions),
+            "buffer/evictions": float(be.evictions),
+            "buffer/demo_share": be.demo_share,
+        }
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            **super().state_dict(),
+            "experience": self.experience.state_dict(),
+            "trajectory": self.trajectory.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.experience.load_state_dict(state["experience"])
+        self.trajectory.load_state_dict(state["trajectory"])

@@ -1,0 +1,147 @@
+"""The interface every method implements, and the data types that cross it.
+
+The trainer (``harness/trainer.py``) owns the environment loop, evaluation, checkpoints and
+logging; an algorithm owns its networks, optimizers, buffers and random generators. Everything
+here is plain numpy and torch: no gymnasium, no I/O.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+
+class Transition(NamedTuple):
+    """One environment step as the trainer hands it to ``Algorithm.observe``."""
+
+    obs: np.ndarray
+    action: np.ndarray
+    reward: float
+    next_obs: np.ndarray
+    terminated: bool  # the MDP ended: no bootstrap. Time-limit truncation is *not* terminal.
+
+
+class Batch(NamedTuple):
+    """A sampled mini-batch; every field has batch size B first."""
+
+    obs: torch.Tensor  # (B, obs_dim)
+    actions: torch.Tensor  # (B, act_dim)
+    rewards: torch.Tensor  # (B,)
+    next_obs: torch.Tensor  # (B, obs_dim)
+    terminals: torch.Tensor  # (B,) 1.0 where the episode terminated, 0.0 otherwise
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Demonstration trajectories as flat transition arrays.
+
+    ``episode_index[i]`` says which trajectory transition ``i`` belongs to, and
+    ``episode_returns[k]`` is trajectory ``k``'s recorded return (all its rewards, including a
+    final transition that had to be dropped because its successor state was not recorded).
+    """
+
+    obs: np.ndarray  # (n, obs_dim) float32
+    actions: np.ndarray  # (n, act_dim) float32
+    rewards: np.ndarray  # (n,) float32
+    next_obs: np.ndarray  # (n, obs_dim) float32
+    terminals: np.ndarray  # (n,) bool
+    episode_index: np.ndarray  # (n,) int64
+    episode_returns: np.ndarray  # (k,) float64
+    episode_lengths: np.ndarray  # (k,) int64, steps the episode ran in the environment
+    source: str = ""
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    @property
+    def num_episodes(self) -> int:
+        return len(self.episode_returns)
+
+    def episode(self, k: int) -> Demonstrations:
+        """Trajectory ``k`` alone."""
+        return self.select([k])
+
+    def select(self, episodes: list[int]) -> Demonstrations:
+        """The given trajectories, renumbered 0..len(episodes)-1 in that order."""
+        masks = [self.episode_index == k for k in episodes]
+        parts = {
+            name: np.concatenate([getattr(self, name)[m] for m in masks])
+            for name in ("obs", "actions", "rewards", "next_obs", "terminals")
+        }
+        index = np.concatenate([np.full(int(m.sum()), j, np.int64) for j, m in enumerate(masks)])
+        return Demonstrations(
+            **parts,
+            episode_index=index,
+            episode_returns=self.episode_returns[episodes].copy(),
+            episode_lengths=self.episode_lengths[episodes].copy(),
+            source=self.source,
+        )
+
+    @staticmethod
+    def concatenate(parts: list[Demonstrations], source: str = "") -> Demonstrations:
+        offsets = np.cumsum([0] + [p.num_episodes for p in parts[:-1]])
+        return Demonstrations(
+            obs=np.concatenate([p.obs for p in parts]),
+            actions=np.concatenate([p.actions for p in parts]),
+            rewards=np.concatenate([p.rewards for p in parts]),
+            next_obs=np.concatenate([p.next_obs for p in parts]),
+            terminals=np.concatenate([p.terminals for p in parts]),
+            episode_index=np.concatenate([p.episode_index + o for p, o in zip(parts, offsets)]),
+            episode_returns=np.concatenate([p.episode_returns for p in parts]),
+            episode_lengths=np.concatenate([p.episode_lengths for p in parts]),
+            source=source or " + ".join(p.source for p in parts),
+        )
+
+
+class Algorithm(ABC):
+    """A learning method, driven one environment step at a time by the trainer.
+
+    Life cycle: ``pretrain(demos)`` once before the first environment step (``demos`` is
+    ``None`` for methods that learn from scratch), then for each step ``act`` → ``observe`` →
+    ``update``, and ``end_episode`` after the last step of every episode.
+    """
+
+    name: str = ""
+    uses_demos: bool = False
+
+    @abstractmethod
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+        """The offline phase; returns summary metrics (empty for methods without one)."""
+
+    @abstractmethod
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        """An action for one observation: with exploration noise (or uniformly random during
+        the start steps) when ``explore``, the deterministic policy otherwise."""
+
+    @abstractmethod
+    def observe(self, transition: Transition) -> None:
+        """Store one environment step."""
+
+    @abstractmethod
+    def end_episode(self) -> None:
+        """Called after the last transition of an episode has been observed."""
+
+    @abstractmethod
+    def update(self) -> dict[str, float]:
+        """The gradient steps that follow one environment step; returns loss metrics."""
+
+    @abstractmethod
+    def stats(self) -> dict[str, float]:
+        """Current state worth logging at an evaluation (λ, buffer sizes, ...)."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit-for-bit: networks, optimizers, buffers, RNGs,
+        counters. Must hold only tensors, numbers, strings and containers of those, so that
+        ``torch.load(weights_only=True)`` can read it back."""
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+    @abstractmethod
+    def actor_state_dict(self) -> dict[str, torch.Tensor]:
+        """The policy network's weights alone (the artifact a user deploys)."""

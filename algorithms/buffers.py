@@ -1,0 +1,314 @@
+"""Replay storage: the sample buffer B_m, the per-episode trajectory buffer B_ς and A-SILfD's
+experience buffer B_e.
+
+``ReplayBuffer`` is preallocated numpy storage with uniform sampling, first-in first-out once
+full (Stable-Baselines3's layout). ``ExperienceBuffer`` decides which whole trajectories enter
+B_e, under one of two admission policies:
+
+- ``authors`` (the authors' implementation, our default): a trajectory is admitted when its
+  return beats the lowest of the best ``capacity`` returns seen so far, **or** beats a fixed
+  per-task threshold (r_max·T/scale). Admitted transitions are never removed.
+- ``best_k`` (the paper's text, Algorithm 1): B_e holds at most ``capacity`` trajectories; one
+  is admitted when its return beats r_min, the lowest return in B_e, and the lowest is then
+  evicted if B_e holds more than ``capacity``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from algorithms.base import Batch, Demonstrations, Transition
+
+ADMISSION_POLICIES = ("authors", "best_k")
+
+
+class ReplayBuffer:
+    """Preallocated transition storage with uniform sampling.
+
+    ``is_demo`` marks transitions that came from demonstrations, so a buffer can report the
+    share of demonstration data it holds.
+    """
+
+    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminals", "is_demo")
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int):
+        if capacity <= 0:
+            raise ValueError(f"buffer capacity must be positive, got {capacity}")
+        self.capacity = capacity
+        self.obs = np.empty((capacity, obs_dim), np.float32)
+        self.actions = np.empty((capacity, act_dim), np.float32)
+        self.rewards = np.empty(capacity, np.float32)
+        self.next_obs = np.empty((capacity, obs_dim), np.float32)
+        self.terminals = np.empty(capacity, np.float32)
+        self.is_demo = np.empty(capacity, np.bool_)
+        self.size = 0
+        self.ptr = 0  # next slot to write
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, t: Transition, is_demo: bool = False) -> None:
+        i = self.ptr
+        self.obs[i] = t.obs
+        self.actions[i] = t.action
+        self.rewards[i] = t.reward
+        self.next_obs[i] = t.next_obs
+        self.terminals[i] = float(t.terminated)
+        self.is_demo[i] = is_demo
+        self.ptr = (self.ptr + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def extend(self, data: dict[str, np.ndarray]) -> None:
+        """Append many transitions at once; ``data`` holds one array per field."""
+        n = len(data["obs"])
+        if n > self.capacity:
+            raise ValueError(f"{n} transitions do not fit a buffer of capacity {self.capacity}")
+        slots = (self.ptr + np.arange(n)) % self.capacity
+        for name in self.FIELDS:
+            getattr(self, name)[slots] = data[name]
+        self.ptr = (self.ptr + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
+    def sample_indices(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        if self.size == 0:
+            raise RuntimeError("cannot sample from an empty buffer")
+        return rng.integers(0, self.size, size=count)
+
+    def gather(self, idx: np.ndarray) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name)[idx] for name in self.FIELDS}
+
+    @property
+    def demo_count(self) -> int:
+        return int(self.is_demo[: self.size].sum())
+
+    def state_dict(self) -> dict[str, Any]:
+        # Only the filled rows travel; stored as tensors so torch.load(weights_only=True) works.
+        state: dict[str, Any] = {"size": self.size, "ptr": self.ptr}
+        for name in self.FIELDS:
+            state[name] = torch.from_numpy(getattr(self, name)[: self.size].copy())
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.size, self.ptr = int(state["size"]), int(state["ptr"])
+        for name in self.FIELDS:
+            getattr(self, name)[: self.size] = state[name].numpy()
+
+
+def to_batch(parts: list[dict[str, np.ndarray]], device: torch.device) -> Batch:
+    """Concatenate gathered rows (from one or several buffers) into one tensor batch."""
+
+    def field(name: str) -> torch.Tensor:
+        array = parts[0][name] if len(parts) == 1 else np.concatenate([p[name] for p in parts])
+        return torch.as_tensor(array, device=device)
+
+    return Batch(
+        obs=field("obs"),
+        actions=field("actions"),
+        rewards=field("rewards"),
+        next_obs=field("next_obs"),
+        terminals=field("terminals"),
+    )
+
+
+class TrajectoryBuffer:
+    """B_ς: the transitions of the episode in progress, and that episode's return."""
+
+    def __init__(self) -> None:
+        self.transitions: list[Transition] = []
+        self.episode_return = 0.0
+
+    def __len__(self) -> int:
+        return len(self.transitions)
+
+    def add(self, t: Transition) -> None:
+        self.transitions.append(t)
+        self.episode_return += float(t.reward)
+
+    def arrays(self, is_demo: bool = False) -> dict[str, np.ndarray]:
+        ts = self.transitions
+        return {
+            "obs": np.asarray([t.obs for t in ts], np.float32),
+            "actions": np.asarray([t.action for t in ts], np.float32),
+            "rewards": np.asarray([t.reward for t in ts], np.float32),
+            "next_obs": np.asarray([t.next_obs for t in ts], np.float32),
+            "terminals": np.asarray([t.terminated for t in ts], np.float32),
+            "is_demo": np.full(len(ts), is_demo),
+        }
+
+    def clear(self) -> None:
+        self.transitions = []
+        self.episode_return = 0.0
+
+    def state_dict(self) -> dict[str, Any]:
+        state: dict[str, Any] = {"episode_return": self.episode_return, "length": len(self)}
+        if self.transitions:
+            arrays = self.arrays()
+            state.update({k: torch.from_numpy(v) for k, v in arrays.items() if k != "is_demo"})
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.clear()
+        for i in range(int(state["length"])):
+            self.transitions.append(
+                Transition(
+                    obs=state["obs"][i].numpy(),
+                    action=state["actions"][i].numpy(),
+                    reward=float(state["rewards"][i]),
+                    next_obs=state["next_obs"][i].numpy(),
+                    terminated=bool(state["terminals"][i]),
+                )
+            )
+        self.episode_return = float(state["episode_return"])
+
+
+@dataclass
+class _StoredTrajectory:
+    episode_return: float
+    data: dict[str, np.ndarray]
+
+
+class ExperienceBuffer:
+    """B_e: demonstrations and the agent's own successful trajectories.
+
+    Args:
+        obs_dim, act_dim: transition sizes.
+        policy: ``authors`` or ``best_k`` (see the module docstring).
+        capacity: K, the number of returns tracked (``authors``) or of trajectories kept
+            (``best_k``); 10 in the authors' code.
+        return_threshold: ``authors`` only: a trajectory whose return exceeds it is admitted
+            whatever the score list says (r_max·T/scale in the authors' code; None: no such rule).
+        max_transitions: storage size for ``authors`` (1e6 in the authors' code).
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        policy: str = "authors",
+        capacity: int = 10,
+        return_threshold: float | None = None,
+        max_transitions: int = 1_000_000,
+    ):
+        if policy not in ADMISSION_POLICIES:
+            raise ValueError(f"B_e policy {policy!r} is not one of {ADMISSION_POLICIES}")
+        self.policy = policy
+        self.capacity = capacity
+        self.return_threshold = return_threshold
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.max_transitions = max_transitions
+        self.storage = ReplayBuffer(obs_dim, act_dim, max_transitions)
+        self.scores: list[float] = []  # authors: best `capacity` returns, descending
+        self.trajectories: list[_StoredTrajectory] = []  # best_k: what B_e holds
+        self.insertions = 0
+        self.evictions = 0
+        self.return_sum = 0.0  # over the trajectories B_e holds
+        self.trajectory_count = 0
+
+    def __len__(self) -> int:
+        return len(self.storage)
+
+    @property
+    def r_min(self) -> float:
+        """The return a new trajectory has to beat (−inf while B_e is empty)."""
+        if self.policy == "authors":
+            return min(self.scores) if self.scores else -np.inf
+        return min(t.episode_return for t in self.trajectories) if self.trajectories else -np.inf
+
+    @property
+    def mean_return(self) -> float:
+        return self.return_sum / self.trajectory_count if self.trajectory_count else float("nan")
+
+    @property
+    def demo_share(self) -> float:
+        return self.storage.demo_count / len(self) if len(self) else float("nan")
+
+    def add_demonstrations(self, demos: Demonstrations) -> None:
+        """Put every demonstration trajectory into B_e unconditionally (Algorithm 1, line 1)."""
+        for k in range(demos.num_episodes):
+            mask = demos.episode_index == k
+            data = {
+                "obs": demos.obs[mask],
+                "actions": demos.actions[mask],
+                "rewards": demos.rewards[mask],
+                "next_obs": demos.next_obs[mask],
+                "terminals": demos.terminals[mask].astype(np.float32),
+                "is_demo": np.ones(int(mask.sum()), np.bool_),
+            }
+            self._insert(float(demos.episode_returns[k]), data, count_insertion=False)
+
+    def admits(self, episode_return: float) -> bool:
+        if self.policy == "authors":
+            beats_threshold = (
+                self.return_threshold is not None and episode_return > self.return_threshold
+            )
+            return episode_return > self.r_min or beats_threshold
+        return episode_return > self.r_min
+
+    def offer(self, episode_return: float, data: dict[str, np.ndarray]) -> bool:
+        """Admit the trajectory if its return earns it; returns whether it was admitted."""
+        if not self.admits(episode_return):
+            return False
+        self._insert(episode_return, data, count_insertion=True)
+        return True
+
+    def _insert(self, episode_return: float, data: dict[str, np.ndarray], count_insertion: bool):
+        self.insertions += int(count_insertion)
+        if self.policy == "authors":
+            self.storage.extend(data)
+            self.scores = sorted([*self.scores, episode_return], reverse=True)[: self.capacity]
+            self.return_sum += episode_return
+            self.trajectory_count += 1
+            return
+        self.trajectories.append(_StoredTrajectory(episode_return, data))
+        if len(self.trajectories) > self.capacity:
+            worst = min(range(len(self.trajectories)), key=lambda i: self.trajectories[i].episode_return)
+            del self.trajectories[worst]
+            self.evictions += 1
+        self._rebuild_storage()
+
+    def _rebuild_storage(self) -> None:
+        # best_k holds at most K·T transitions (10·1000), so rebuilding on change is cheap and
+        # keeps sampling a plain uniform draw over one array.
+        self.storage.size = self.storage.ptr = 0
+        for t in self.trajectories:
+            self.storage.extend(t.data)
+        self.return_sum = sum(t.episode_return for t in self.trajectories)
+        self.trajectory_count = len(self.trajectories)
+
+    def state_dict(self) -> dict[str, Any]:
+        state: dict[str, Any] = {
+            "scores": list(self.scores),
+            "insertions": self.insertions,
+            "evictions": self.evictions,
+            "return_sum": self.return_sum,
+            "trajectory_count": self.trajectory_count,
+        }
+        if self.policy == "authors":
+            state["storage"] = self.storage.state_dict()
+        else:
+            state["trajectories"] = [
+                {"episode_return": t.episode_return, **{k: torch.from_numpy(v) for k, v in t.data.items()}}
+                for t in self.trajectories
+            ]
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.scores = [float(s) for s in state["scores"]]
+        self.insertions, self.evictions = int(state["insertions"]), int(state["evictions"])
+        if self.policy == "authors":
+            self.storage.load_state_dict(state["storage"])
+            self.return_sum = float(state["return_sum"])
+            self.trajectory_count = int(state["trajectory_count"])
+        else:
+            self.trajectories = [
+                _StoredTrajectory(
+                    float(t["episode_return"]),
+                    {k: v.numpy() for k, v in t.items() if k != "episode_return"},
+                )
+                for t in state["trajectories"]
+            ]
+            self._rebuild_storage()

@@ -1,0 +1,111 @@
+"""Policy and critic networks.
+
+The critic ensemble is one module whose layers hold the weights of all N critics in a single
+tensor shaped (N, in, out), evaluated with one batched matmul per layer (as in CORL's EDAC /
+SAC-N), so that ten critics cost one kernel launch per layer instead of ten. A subset of the
+members can be evaluated on its own, which is what the REDQ target needs: computing all N
+target critics and keeping M of them wastes (N - M) / N of the target's work.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+def mlp(sizes: Sequence[int]) -> nn.Sequential:
+    """Linear layers with ReLU between them (none after the last)."""
+    layers: list[nn.Module] = []
+    for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        layers.append(nn.Linear(fan_in, fan_out))
+        if i < len(sizes) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Deterministic policy π(s) = limit · tanh(f(s))."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], act_limit: float):
+        super().__init__()
+        self.net = mlp([obs_dim, *hidden, act_dim])
+        self.act_limit = act_limit
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.act_limit * torch.tanh(self.net(obs))
+
+
+class EnsembleLinear(nn.Module):
+    """N independent linear layers: weight (N, in, out), bias (N, 1, out).
+
+    Initialised like ``nn.Linear`` (Kaiming-uniform weights, uniform bias in ±1/√in), member
+    by member, so an ensemble of one is an ordinary linear layer.
+    """
+
+    def __init__(self, in_features: int, out_features: int, ensemble_size: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(ensemble_size, in_features, out_features))
+        self.bias = nn.Parameter(torch.empty(ensemble_size, 1, out_features))
+        bound = 1.0 / math.sqrt(in_features)
+        for member in range(ensemble_size):
+            # nn.Linear's init on the (out, in) layout, transposed into ours.
+            w = torch.empty(out_features, in_features)
+            nn.init.kaiming_uniform_(w, a=math.sqrt(5))
+            with torch.no_grad():
+                self.weight[member].copy_(w.T)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(
+        self, x: torch.Tensor, members: torch.Tensor | None = None, detach: bool = False
+    ) -> torch.Tensor:
+        # x: (E, B, in) → (E, B, out), E = N or len(members)
+        weight, bias = self.weight, self.bias
+        if members is not None:
+            weight, bias = weight[members], bias[members]
+        if detach:
+            weight, bias = weight.detach(), bias.detach()
+        return torch.baddbmm(bias, x, weight)
+
+
+class CriticEnsemble(nn.Module):
+    """N critics Q_i(s, a), i = 1..N, evaluated together.
+
+    ``forward(obs, act)`` returns (N, B). With ``members`` (a 1-D index tensor) only those
+    critics are evaluated, returning (len(members), B). With ``detach_params`` the critics'
+    parameters receive no gradient while the input still does: the actor update needs
+    ∂Q/∂a but must not spend time on ∂Q/∂φ.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], ensemble_size: int):
+        super().__init__()
+        sizes = [obs_dim + act_dim, *hidden, 1]
+        self.layers = nn.ModuleList(
+            EnsembleLinear(i, o, ensemble_size) for i, o in zip(sizes[:-1], sizes[1:])
+        )
+        self.ensemble_size = ensemble_size
+
+    def forward(
+        self,
+        obs: torch.Tensor,
+        act: torch.Tensor,
+        members: torch.Tensor | None = None,
+        detach_params: bool = False,
+    ) -> torch.Tensor:
+        count = self.ensemble_size if members is None else len(members)
+        x = torch.cat([obs, act], dim=-1)  # (B, obs_dim + act_dim)
+        x = x.unsqueeze(0).expand(count, *x.shape)  # (E, B, in)
+        for i, layer in enumerate(self.layers):
+            x = layer(x, members, detach_params)
+            if i < len(self.layers) - 1:
+                x = torch.relu(x)
+        return x.squeeze(-1)  # (E, B)
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """Polyak averaging: θ' ← τ θ + (1 − τ) θ'."""
+    for t, s in zip(target.parameters(), source.parameters()):
+        t.lerp_(s, tau)

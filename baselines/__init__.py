@@ -1,0 +1,1 @@
+"""Comparison methods, each a small specialisation of ``algorithms/``."""

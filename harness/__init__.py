@@ -1,0 +1,1 @@
+"""Everything that runs, stores and schedules experiments."""
