@@ -1,0 +1,126 @@
+"""The ``harness`` command line.
+
+Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``main(args)``;
+modules are imported only when their command runs, so ``harness run`` does not pay for Ray or
+MLflow at start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from datetime import datetime
+from pathlib import Path
+
+from harness.envs import HarnessError
+
+# name → (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
+    "algos": ("harness.cli", "list the algorithms with a one-line description"),
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``harness run``'s options."""
+    from harness.config import RunConfig
+
+    d = RunConfig()
+    parser.add_argument("--algo", help=f"algorithm (see `harness algos`; default {d.algo})")
+    parser.add_argument("--task", help=f"task: Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5 (default {d.task})")
+    parser.add_argument("--demos", help=f"demo set expert|mixed|imperfect, an .npz path, or none (default {d.demos})")
+    parser.add_argument("--demos-dir", help="directory of demo sets (default $HARNESS_DEMOS_DIR, else the user cache)")
+    parser.add_argument("--seed", type=int, help=f"random seed (default {d.seed})")
+    parser.add_argument("--steps", type=int, help=f"online environment steps (default {d.steps})")
+    parser.add_argument("--eval-every", type=int, help=f"steps between evaluations (default {d.eval_every})")
+    parser.add_argument("--eval-episodes", type=int, help=f"episodes per evaluation (default {d.eval_episodes})")
+    parser.add_argument("--checkpoint-every", type=int,
+                        help=f"steps between checkpoints (default {d.checkpoint_every})")
+    parser.add_argument("--threads", type=int, help=f"torch CPU threads (default {d.threads})")
+    parser.add_argument("--device", help=f"torch device (default {d.device})")
+    parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="algorithm parameter override, repeatable (e.g. --set ratio=0.5)")
+    parser.add_argument("--out", type=Path, help="run directory (default runs/ALGO_TASK_DEMOS_sSEED_TIME)")
+    parser.add_argument("--resume", type=Path, metavar="RUN_DIR",
+                        help="continue a stopped run (with --steps: a new budget)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def main_run(args: argparse.Namespace) -> int:
+    from harness.config import RunConfig, build, parse_overrides, read_yaml
+    from harness.trainer import Trainer
+
+    if args.resume is not None:
+        given = [k for k in ("algo", "task", "demos", "seed", "config", "out") if getattr(args, k)]
+        if given or args.set:
+            raise HarnessError(f"--resume takes its settings from the run directory; drop {given or ['--set']}")
+        trainer = Trainer.resume(args.resume, steps=args.steps, progress=not args.no_progress)
+    else:
+        file_values = read_yaml(args.config) if args.config else {}
+        overrides = file_values.pop("params", {}) or {}
+        if not isinstance(overrides, dict):
+            raise HarnessError(f"config file {args.config}: 'params' must be a mapping")
+        cli_values = {
+            k: getattr(args, k)
+            for k in ("algo", "task", "demos", "demos_dir", "seed", "steps", "eval_every",
+                      "eval_episodes", "checkpoint_every", "threads", "device")
+            if getattr(args, k) is not None
+        }
+        run = build(RunConfig, {**file_values, **cli_values}, where=str(args.config or "options"))
+        overrides = {**overrides, **parse_overrides(args.set)}
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        demos_tag = Path(run.demos).stem if run.demos.endswith(".npz") else run.demos
+        out = args.out or Path("runs") / f"{run.algo}_{run.task}_{demos_tag}_s{run.seed}_{stamp}"
+        trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
+    print(f"run directory: {trainer.run_dir}", file=sys.stderr)
+    try:
+        final = trainer.train()
+    except KeyboardInterrupt:
+        print(f"\ninterrupted at step {trainer.step}; continue with: "
+              f"harness run --resume {trainer.run_dir}", file=sys.stderr)
+        return 130
+    print(f"finished {trainer.step} steps: eval return {float(final['eval/return_mean']):.1f} "
+          f"(metrics in {trainer.run_dir / 'metrics.csv'})")
+    return 0
+
+
+def main_algos(args: argparse.Namespace) -> int:
+    from harness.registry import ALGORITHMS
+
+    width = max(map(len, ALGORITHMS))
+    for name, entry in ALGORITHMS.items():
+        print(f"{name:<{width}}  {entry.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="harness",
+        description="Benchmark harness for learning from few, imperfect demonstrations (A-SILfD).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == "run":
+            add_arguments(p)
+        elif module != "harness.cli":
+            importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    handlers = {"run": main_run, "algos": main_algos}
+    try:
+        if args.command in handlers:
+            return handlers[args.command](args)
+        return importlib.import_module(COMMANDS[args.command][0]).main(args)
+    except HarnessError as e:
+        print(f"harness: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

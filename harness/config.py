@@ -1,0 +1,139 @@
+"""Typed run configuration: dataclasses, loaded from YAML and ``key=value`` overrides.
+
+A run is described by a ``RunConfig`` (what to train, where, for how long) and the chosen
+algorithm's own frozen config dataclass (its hyperparameters). Algorithm settings are
+resolved in three layers, later ones winning: the dataclass defaults (the authors' settings),
+the algorithm's per-task defaults (e.g. A-SILfD's λ floor), then the user's overrides.
+
+YAML is read with ``yaml.safe_load`` only: configs are untrusted and never construct objects.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from harness.envs import HarnessError, suggest
+
+
+class ConfigError(HarnessError):
+    pass
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    algo: str = "asilfd"
+    """algorithm name (``harness algos`` lists them)"""
+    task: str = "Hopper-v5"
+    """Gymnasium task id"""
+    demos: str = "expert"
+    """demo set (expert, mixed, imperfect), a path to an .npz file, or 'none'"""
+    demos_dir: str | None = None
+    """where demo sets live (default: $HARNESS_DEMOS_DIR, else the user cache directory)"""
+    seed: int = 10
+    """seed of networks, buffers, exploration and environments"""
+    steps: int = 500_000
+    """online environment steps"""
+    eval_every: int = 2000
+    """environment steps between evaluations (checked at episode ends)"""
+    eval_episodes: int = 10
+    """deterministic-policy episodes per evaluation"""
+    checkpoint_every: int = 10_000
+    """environment steps between checkpoints (written at the next episode end)"""
+    threads: int = 2
+    """torch CPU threads"""
+    device: str = "cpu"
+    """torch device"""
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "eval_every", "eval_episodes", "checkpoint_every", "threads"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+
+def _coerce(value: Any, annotation: Any, key: str) -> Any:
+    """Check a YAML value against a field's type, converting where YAML is looser (int→float,
+    list→tuple)."""
+    hint = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if hint in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _coerce(value, inner[0], key)
+    if annotation is bool:
+        if isinstance(value, bool):
+            return value
+    elif annotation is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+    elif annotation is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif annotation is str:
+        if isinstance(value, str):
+            return value
+    elif hint is tuple:
+        if isinstance(value, (list, tuple)):
+            return tuple(_coerce(v, args[0], key) for v in value)
+    else:
+        return value
+    raise ConfigError(f"config key {key!r}: {value!r} is not a valid {getattr(annotation, '__name__', annotation)}")
+
+
+def build(cls: type, values: dict[str, Any], where: str = "config") -> Any:
+    """``cls(**values)`` with unknown keys and wrong types reported by name."""
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in fields(cls)]
+    unknown = [k for k in values if k not in names]
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}.{suggest(unknown[0], names)}")
+    coerced = {k: _coerce(v, hints[k], k) for k, v in values.items()}
+    try:
+        return cls(**coerced)
+    except (ValueError, TypeError) as e:
+        raise ConfigError(f"{where}: {e}") from e
+
+
+def parse_overrides(pairs: list[str]) -> dict[str, Any]:
+    """``["ratio=0.5", "hidden=[256]"]`` → ``{"ratio": 0.5, "hidden": [256]}`` (YAML values)."""
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, raw = pair.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"override {pair!r} is not of the form key=value")
+        try:
+            out[key.strip()] = yaml.safe_load(raw)
+        except yaml.YAMLError as e:
+            raise ConfigError(f"override {pair!r}: value is not valid YAML ({e})") from e
+    return out
+
+
+def read_yaml(path: Path | str) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as e:
+        raise ConfigError(f"cannot read config file {path}: {e.strerror}") from e
+    except yaml.YAMLError as e:
+        raise ConfigError(f"config file {path} is not valid YAML: {e}") from e
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {path} must hold a mapping, not {type(data).__name__}")
+    return data
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """A config dataclass as plain YAML-safe values (tuples become lists)."""
+    def plain(v: Any) -> Any:
+        return list(v) if isinstance(v, tuple) else v
+    return {k: plain(v) for k, v in dataclasses.asdict(cfg).items()}

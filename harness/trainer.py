@@ -1,0 +1,373 @@
+"""The training loop: environment stepping, evaluation, metrics, checkpoints, resume.
+
+A run directory holds
+
+    config.yaml     the resolved configuration: ``run`` (RunConfig) and ``params`` (the
+                    algorithm's full config); enough to reproduce the run
+    metrics.csv     one row per evaluation (columns: see ``Trainer.evaluate``)
+    checkpoint.pt   the latest checkpoint, written atomically
+    actor.pt        the final policy weights
+    status.json     {"status": "running" | "finished", "step": ...}
+
+Checkpoints are taken at episode boundaries (before the next ``reset``), at step 0 and then at
+the first episode end after every ``checkpoint_every`` steps. At a boundary no episode is in
+flight, so a checkpoint needs no simulator state: networks, optimizers, buffers, every random
+generator (the environment's included), the counters and the number of metric rows written.
+Resuming reloads it, cuts ``metrics.csv`` back to that many rows, and replays from there, so a
+resumed run is the uninterrupted run, metric for metric.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from algorithms.base import Algorithm, Transition
+from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
+from harness.demos import load_demos
+from harness.envs import HarnessError, get_task, make_env
+from harness.registry import get_algo
+
+CONFIG_FILE = "config.yaml"
+METRICS_FILE = "metrics.csv"
+CHECKPOINT_FILE = "checkpoint.pt"
+ACTOR_FILE = "actor.pt"
+STATUS_FILE = "status.json"
+NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps")  # metric columns that vary run to run
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write to a temporary file beside ``path``, then rename: a crash leaves the old file."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_torch_save(obj: Any, path: Path) -> None:
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+class MetricsLog:
+    """``metrics.csv``: appended one row per evaluation. A row with a column the header lacks
+    rewrites the file with the wider header (earlier rows get blanks there)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.header: list[str] = []
+        self.rows = 0
+        if path.exists():
+            with open(path, newline="") as f:
+                reader = csv.reader(f)
+                self.header = next(reader, [])
+                self.rows = sum(1 for _ in reader)
+
+    def read(self) -> list[dict[str, str]]:
+        if not self.path.exists():
+            return []
+        with open(self.path, newline="") as f:
+            return list(csv.DictReader(f))
+
+    def _rewrite(self, header: list[str], rows: list[dict[str, Any]]) -> None:
+        out = io.StringIO()
+        writer = csv.DictWriter(out, fieldnames=header, restval="")
+        writer.writeheader()
+        writer.writerows(rows)
+        atomic_write_bytes(self.path, out.getvalue().encode())
+        self.header, self.rows = header, len(rows)
+
+    def append(self, row: dict[str, Any]) -> None:
+        new_keys = [k for k in row if k not in self.header]
+        if new_keys or not self.path.exists():
+            self._rewrite(self.header + new_keys, [*self.read(), row])
+            return
+        with open(self.path, "a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.header, restval="").writerow(row)
+            f.flush()
+            os.fsync(f.fileno())
+        self.rows += 1
+
+    def truncate(self, rows: int) -> None:
+        if rows < self.rows:
+            self._rewrite(self.header, self.read()[:rows])
+
+
+def eval_seed(seed: int, evaluation: int, episode: int) -> int:
+    """Evaluation episodes get their own seeds, independent of the training stream."""
+    return int(np.random.SeedSequence([seed, evaluation, episode]).generate_state(1)[0])
+
+
+class Trainer:
+    """Trains one algorithm on one task and keeps its run directory.
+
+    ``on_evaluation(row)`` is called after every metrics row, ``on_checkpoint(path, step)``
+    after every checkpoint (the sweep runner reports both to Ray Tune).
+    """
+
+    def __init__(
+        self,
+        run: RunConfig,
+        params: Any,
+        run_dir: Path,
+        progress: bool = True,
+        on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+        on_checkpoint: Callable[[Path, int], None] | None = None,
+    ):
+        self.run, self.params, self.run_dir = run, params, Path(run_dir)
+        self.task = get_task(run.task)
+        self.entry = get_algo(run.algo)
+        self.progress = progress
+        self.on_evaluation = on_evaluation
+        self.on_checkpoint = on_checkpoint
+        torch.set_num_threads(run.threads)
+        self.env = make_env(self.task)
+        self.eval_env = make_env(self.task)
+        act_limit = float(self.env.action_space.high[0])
+        self.algo: Algorithm = self.entry.cls(
+            self.task.obs_dim, self.task.act_dim, act_limit, params, run.seed, run.device
+        )
+        self.metrics = MetricsLog(self.run_dir / METRICS_FILE)
+        # Loop state (all of it goes into the checkpoint).
+        self.step = 0
+        self.episodes = 0
+        self.evaluations = 0
+        self.next_eval = run.eval_every
+        self.next_checkpoint = 0
+        self.wall_time = 0.0
+        self.loss_sums: dict[str, float] = {}
+        self.loss_counts: dict[str, int] = {}
+        self.train_returns: list[float] = []
+        self.pretrain_metrics: dict[str, float] = {}
+        self.last_eval_return = math.nan
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def create(cls, run: RunConfig, overrides: dict[str, Any], run_dir: Path, **kwargs) -> Trainer:
+        """A new run in a new (or empty) directory."""
+        run_dir = Path(run_dir)
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise HarnessError(
+                f"run directory {run_dir} already exists and is not empty; "
+                "resume it with --resume or choose another --out"
+            )
+        task = get_task(run.task)
+        params = get_algo(run.algo).make_config(task, overrides)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_config(run_dir, run, params)
+        return cls(run, params, run_dir, **kwargs)
+
+    @classmethod
+    def resume(cls, run_dir: Path, steps: int | None = None, **kwargs) -> Trainer:
+        """Reopen a run directory; ``steps`` extends (or restates) the run's budget."""
+        run, params = read_run_config(run_dir)
+        if steps is not None:
+            run = replace(run, steps=steps)
+            write_config(Path(run_dir), run, params)
+        trainer = cls(run, params, Path(run_dir), **kwargs)
+        checkpoint = Path(run_dir) / CHECKPOINT_FILE
+        if checkpoint.exists():
+            trainer.load_checkpoint(checkpoint)
+        else:
+            trainer.metrics.truncate(0)  # died before its first checkpoint: start over
+        return trainer
+
+    # ------------------------------------------------------------------ the loop
+    def train(self) -> dict[str, Any]:
+        write_status(self.run_dir, "running", self.step)
+        if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
+            self.pretrain_metrics = self.algo.pretrain(self.load_demos())
+            self.save_checkpoint()
+        bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
+                   unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")
+        started = time.perf_counter()
+        segment_start, segment_steps = started, 0
+        obs, _ = self.env.reset(seed=self.run.seed if self.episodes == 0 else None)
+        episode_return = 0.0
+        while self.step < self.run.steps:
+            action = self.algo.act(obs, explore=True)
+            next_obs, reward, terminated, truncated, _ = self.env.step(action)
+            self.algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
+            self.step += 1
+            segment_steps += 1
+            episode_return += float(reward)
+            for key, value in self.algo.update().items():
+                self.loss_sums[key] = self.loss_sums.get(key, 0.0) + value
+                self.loss_counts[key] = self.loss_counts.get(key, 0) + 1
+            obs = next_obs
+            if self.step % 100 == 0:
+                bar.update(self.step - bar.n)
+            if not (terminated or truncated):
+                continue
+            # Episode boundary: B_e admission, evaluation, checkpoint, reset.
+            self.algo.end_episode()
+            self.episodes += 1
+            self.train_returns.append(episode_return)
+            episode_return = 0.0
+            if self.step >= self.next_eval:
+                now = time.perf_counter()
+                self.wall_time += now - started
+                started = now
+                self.evaluate(sps=segment_steps / max(now - segment_start, 1e-9))
+                segment_start, segment_steps = now, 0
+                self.next_eval += self.run.eval_every * (
+                    1 + (self.step - self.next_eval) // self.run.eval_every
+                )
+                bar.set_postfix(self.postfix(), refresh=False)
+            if self.step >= self.next_checkpoint:
+                self.wall_time += time.perf_counter() - started
+                started = time.perf_counter()
+                self.save_checkpoint()
+            obs, _ = self.env.reset()
+        bar.update(self.step - bar.n)
+        now = time.perf_counter()
+        self.wall_time += now - started
+        last = self.metrics.read()[-1:] or [{}]
+        if str(last[0].get("step")) != str(self.step):
+            self.evaluate(sps=segment_steps / max(now - segment_start, 1e-9))
+        bar.set_postfix(self.postfix())
+        bar.close()
+        atomic_torch_save(self.algo.actor_state_dict(), self.run_dir / ACTOR_FILE)
+        write_status(self.run_dir, "finished", self.step)
+        return self.metrics.read()[-1]
+
+    def load_demos(self):
+        if not self.algo.uses_demos or self.run.demos == "none":
+            return None
+        demos_dir = Path(self.run.demos_dir) if self.run.demos_dir else None
+        return load_demos(self.run.demos, self.task, demos_dir)
+
+    def postfix(self) -> dict[str, str]:
+        stats = self.algo.stats()
+        out = {"eval": f"{self.last_eval_return:.0f}"}
+        if "charts/lambda" in stats:
+            out["λ"] = f"{stats['charts/lambda']:.2f}"
+        if "buffer/r_min" in stats:
+            out["r_min"] = f"{stats['buffer/r_min']:.0f}"
+        return out
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, sps: float) -> dict[str, Any]:
+        returns = []
+        for episode in range(self.run.eval_episodes):
+            obs, _ = self.eval_env.reset(seed=eval_seed(self.run.seed, self.evaluations, episode))
+            total, done = 0.0, False
+            while not done:
+                obs, reward, terminated, truncated, _ = self.eval_env.step(
+                    self.algo.act(obs, explore=False)
+                )
+                total += float(reward)
+                done = terminated or truncated
+            returns.append(total)
+        self.evaluations += 1
+        self.last_eval_return = float(np.mean(returns))
+        row: dict[str, Any] = {
+            "step": self.step,
+            "episodes": self.episodes,
+            "eval/return_mean": self.last_eval_return,
+            "eval/return_std": float(np.std(returns)),
+            "charts/train_return": float(np.mean(self.train_returns)) if self.train_returns else math.nan,
+            **{k: self.loss_sums[k] / self.loss_counts[k] for k in sorted(self.loss_sums)},
+            **self.algo.stats(),
+            **{f"pretrain/{k}": v for k, v in self.pretrain_metrics.items()},
+            "charts/wall_time": self.wall_time,
+            "charts/sps": sps,
+        }
+        self.loss_sums, self.loss_counts, self.train_returns = {}, {}, []
+        self.metrics.append(row)
+        if self.on_evaluation is not None:
+            self.on_evaluation(row)
+        return row
+
+    # ------------------------------------------------------------------ checkpoints
+    def save_checkpoint(self) -> Path:
+        state = {
+            "algo": self.algo.state_dict(),
+            "env_rng": self.env.unwrapped.np_random.bit_generator.state,
+            "loop": {
+                "step": self.step,
+                "episodes": self.episodes,
+                "evaluations": self.evaluations,
+                "next_eval": self.next_eval,
+                "wall_time": self.wall_time,
+                "loss_sums": dict(self.loss_sums),
+                "loss_counts": dict(self.loss_counts),
+                "train_returns": list(self.train_returns),
+                "pretrain_metrics": dict(self.pretrain_metrics),
+                "last_eval_return": self.last_eval_return,
+                "metric_rows": self.metrics.rows,
+            },
+        }
+        path = self.run_dir / CHECKPOINT_FILE
+        atomic_torch_save(state, path)
+        self.next_checkpoint = self.step + self.run.checkpoint_every
+        if self.on_checkpoint is not None:
+            self.on_checkpoint(path, self.step)
+        return path
+
+    def load_checkpoint(self, path: Path) -> None:
+        try:
+            state = torch.load(path, weights_only=True)  # never unpickles arbitrary objects
+        except Exception as e:
+            raise HarnessError(f"checkpoint {path} cannot be read: {e}") from e
+        self.algo.load_state_dict(state["algo"])
+        loop = state["loop"]
+        self.step, self.episodes = int(loop["step"]), int(loop["episodes"])
+        self.evaluations, self.next_eval = int(loop["evaluations"]), int(loop["next_eval"])
+        self.wall_time = float(loop["wall_time"])
+        self.loss_sums, self.loss_counts = dict(loop["loss_sums"]), dict(loop["loss_counts"])
+        self.train_returns = list(loop["train_returns"])
+        self.pretrain_metrics = dict(loop["pretrain_metrics"])
+        self.last_eval_return = float(loop["last_eval_return"])
+        self.metrics.truncate(int(loop["metric_rows"]))
+        # The next checkpoint comes at the same boundary as in an uninterrupted run.
+        self.next_checkpoint = self.step + self.run.checkpoint_every
+        # Seed once (gymnasium needs a first seeded reset), then restore the stream.
+        self.env.reset(seed=self.run.seed)
+        self.env.unwrapped.np_random.bit_generator.state = state["env_rng"]
+
+
+# ---------------------------------------------------------------------- run directory files
+def write_config(run_dir: Path, run: RunConfig, params: Any) -> None:
+    import yaml
+
+    text = yaml.safe_dump({"run": to_dict(run), "params": to_dict(params)}, sort_keys=False)
+    atomic_write_bytes(run_dir / CONFIG_FILE, text.encode())
+
+
+def read_run_config(run_dir: Path) -> tuple[RunConfig, Any]:
+    run_dir = Path(run_dir)
+    config = run_dir / CONFIG_FILE
+    if not run_dir.is_dir() or not config.is_file():
+        raise HarnessError(f"{run_dir} is not a run directory (no {CONFIG_FILE} in it)")
+    data = read_yaml(config)
+    if not isinstance(data.get("run"), dict) or not isinstance(data.get("params"), dict):
+        raise ConfigError(f"{config} is not a run config: it needs 'run' and 'params' mappings")
+    run = build(RunConfig, data["run"], where=str(config))
+    params = build(get_algo(run.algo).cls.Config, data["params"], where=f"{config} params")
+    return run, params
+
+
+def write_status(run_dir: Path, status: str, step: int) -> None:
+    text = json.dumps({"status": status, "step": step})
+    atomic_write_bytes(run_dir / STATUS_FILE, text.encode())
+
+
+def read_status(run_dir: Path) -> dict[str, Any]:
+    path = Path(run_dir) / STATUS_FILE
+    return json.loads(path.read_text()) if path.exists() else {"status": "new", "step": 0}
