@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from algorithms.base import Algorithm, Transition
+from algorithms.base import Algorithm, Demonstrations, Transition
 from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
 from harness.demos import load_demos
 from harness.envs import HarnessError, get_task, make_env
@@ -155,6 +155,7 @@ class Trainer:
         self.train_returns: list[float] = []
         self.pretrain_metrics: dict[str, float] = {}
         self.last_eval_return = math.nan
+        self.demos: Demonstrations | None = None  # loaded on first need; only pretrain uses them
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -167,10 +168,15 @@ class Trainer:
                 "resume it with --resume or choose another --out"
             )
         task = get_task(run.task)
-        params = get_algo(run.algo).make_config(task, overrides)
+        entry = get_algo(run.algo)
+        params = entry.make_config(task, overrides)
+        # Bad demonstrations fail here, before anything is written.
+        demos = load_run_demos(run) if entry.cls.uses_demos else None
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, run, params)
-        return cls(run, params, run_dir, **kwargs)
+        trainer = cls(run, params, run_dir, **kwargs)
+        trainer.demos = demos
+        return trainer
 
     @classmethod
     def resume(cls, run_dir: Path, steps: int | None = None, **kwargs) -> Trainer:
@@ -178,20 +184,23 @@ class Trainer:
         run, params = read_run_config(run_dir)
         if steps is not None:
             run = replace(run, steps=steps)
-            write_config(Path(run_dir), run, params)
         trainer = cls(run, params, Path(run_dir), **kwargs)
         checkpoint = Path(run_dir) / CHECKPOINT_FILE
         if checkpoint.exists():
-            trainer.load_checkpoint(checkpoint)
+            trainer.load_checkpoint(checkpoint)  # fails before anything is rewritten
         else:
             trainer.metrics.truncate(0)  # died before its first checkpoint: start over
+        if steps is not None:
+            write_config(Path(run_dir), run, params)
         return trainer
 
     # ------------------------------------------------------------------ the loop
     def train(self) -> dict[str, Any]:
         write_status(self.run_dir, "running", self.step)
         if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
-            self.pretrain_metrics = self.algo.pretrain(self.load_demos())
+            if self.demos is None and self.algo.uses_demos:
+                self.demos = load_run_demos(self.run)
+            self.pretrain_metrics = self.algo.pretrain(self.demos)
             self.save_checkpoint()
         bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
                    unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")
@@ -245,12 +254,6 @@ class Trainer:
         atomic_torch_save(self.algo.actor_state_dict(), self.run_dir / ACTOR_FILE)
         write_status(self.run_dir, "finished", self.step)
         return self.metrics.read()[-1]
-
-    def load_demos(self):
-        if not self.algo.uses_demos or self.run.demos == "none":
-            return None
-        demos_dir = Path(self.run.demos_dir) if self.run.demos_dir else None
-        return load_demos(self.run.demos, self.task, demos_dir)
 
     def postfix(self) -> dict[str, str]:
         stats = self.algo.stats()
@@ -324,9 +327,14 @@ class Trainer:
         try:
             state = torch.load(path, weights_only=True)  # never unpickles arbitrary objects
         except Exception as e:
-            raise HarnessError(f"checkpoint {path} cannot be read: {e}") from e
-        self.algo.load_state_dict(state["algo"])
-        loop = state["loop"]
+            reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
+            raise HarnessError(f"checkpoint {path} cannot be read: {reason}") from e
+        try:
+            self.algo.load_state_dict(state["algo"])
+            loop = state["loop"]
+        except (KeyError, RuntimeError, ValueError) as e:
+            reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
+            raise HarnessError(f"checkpoint {path} does not fit this run's config: {reason}") from e
         self.step, self.episodes = int(loop["step"]), int(loop["episodes"])
         self.evaluations, self.next_eval = int(loop["evaluations"]), int(loop["next_eval"])
         self.wall_time = float(loop["wall_time"])
@@ -340,6 +348,14 @@ class Trainer:
         # Seed once (gymnasium needs a first seeded reset), then restore the stream.
         self.env.reset(seed=self.run.seed)
         self.env.unwrapped.np_random.bit_generator.state = state["env_rng"]
+
+
+def load_run_demos(run: RunConfig) -> Demonstrations | None:
+    """The run's demonstrations (``demos: none`` gives None)."""
+    if run.demos == "none":
+        return None
+    demos_dir = Path(run.demos_dir) if run.demos_dir else None
+    return load_demos(run.demos, get_task(run.task), demos_dir)
 
 
 # ---------------------------------------------------------------------- run directory files

@@ -1,0 +1,27 @@
+"""Shared test fixtures: the paper's demo files and tiny run configurations."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+# ../shared/demos beside the checkout (CI lays it out the same way); HARNESS_DEMOS_DIR wins.
+SHARED_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
+DEMOS_DIR = Path(os.environ.get("HARNESS_DEMOS_DIR", SHARED_DEMOS))
+
+# A small network and buffer warm-up so that a real training run takes seconds.
+TINY_PARAMS = {
+    "hidden": [32, 32],
+    "num_critics": 3,
+    "batch_size": 32,
+    "start_steps": 100,
+}
+
+
+@pytest.fixture(scope="session")
+def demos_dir() -> Path:
+    if not (DEMOS_DIR / "opolo_expert").is_dir():
+        pytest.fail(f"the paper's demo files are not at {DEMOS_DIR}; set HARNESS_DEMOS_DIR")
+    return DEMOS_DIR
