@@ -151,14 +151,20 @@ class ActorCritic(Algorithm):
             return {}
         metrics: dict[str, float] = {}
         for _ in range(self.cfg.utd):
-            batch = self.sample_batch()
-            metrics.update(self.update_critics(batch))
-            self.critic_updates += 1
-            # Delayed policy updates: actor and every target network move together.
-            if self.critic_updates % self.cfg.policy_delay == 0:
-                metrics.update(self.update_actor(batch))
-                soft_update(self.critics_target, self.critics, self.cfg.tau)
-                soft_update(self.actor_target, self.actor, self.cfg.tau)
+            metrics.update(self.train_step(self.sample_batch()))
+        return metrics
+
+    def train_step(self, batch: Batch) -> dict[str, float]:
+        """One critic update on ``batch`` and, every ``policy_delay``-th, the actor's and the
+        targets'. Online learning calls it ``utd`` times per environment step; offline
+        pre-training (``pretraining.py``) calls it on demonstration batches."""
+        metrics = self.update_critics(batch)
+        self.critic_updates += 1
+        # Delayed policy updates: actor and every target network move together.
+        if self.critic_updates % self.cfg.policy_delay == 0:
+            metrics.update(self.update_actor(batch))
+            soft_update(self.critics_target, self.critics, self.cfg.tau)
+            soft_update(self.actor_target, self.actor, self.cfg.tau)
         return metrics
 
     def target_members(self) -> torch.Tensor:

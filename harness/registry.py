@@ -7,6 +7,12 @@ from typing import Any
 
 from algorithms.asilfd import AUTHORS_TASK_DEFAULTS, ASILfD
 from algorithms.base import Algorithm
+from algorithms.pretraining import AUTHORS_PRETRAIN_STEPS
+from baselines.redq import REDQ
+from baselines.redq_bc import REDQBC
+from baselines.redq_lfd import REDQLfD
+from baselines.td3 import TD3, TD3BCInit, TD3LfD
+from baselines.td3_bc import TD3BC
 from harness.config import build
 from harness.envs import HarnessError, TaskSpec, suggest
 
@@ -28,6 +34,25 @@ ALGORITHMS: dict[str, AlgoEntry] = {
         ASILfD,
         "A-SILfD (AAMAS 2023): REDQ-TD3 + experience buffer B_e + decaying policy constraint",
         AUTHORS_TASK_DEFAULTS,
+    ),
+    "redq": AlgoEntry(REDQ, "REDQ (Chen et al. 2021) on TD3: 10 critics, min over 2, actor on the mean Q; no demos"),
+    "redq_bc": AlgoEntry(REDQBC, "REDQ-TD3 after behaviour cloning of the actor on the demos; demos unused online"),
+    "redq_lfd": AlgoEntry(
+        REDQLfD,
+        "REDQ-TD3 pre-trained offline on the demos in its replay buffer, which keeps them online",
+        AUTHORS_PRETRAIN_STEPS,
+    ),
+    "td3": AlgoEntry(TD3, "TD3 (Fujimoto et al. 2018) from scratch: twin critics, target smoothing, delayed actor"),
+    "td3_bc": AlgoEntry(
+        TD3BC,
+        "TD3+BC (Fujimoto & Gu 2021) offline on the demos, then fine-tuned online with them in the buffer",
+        AUTHORS_PRETRAIN_STEPS,
+    ),
+    "td3_bc_init": AlgoEntry(TD3BCInit, "TD3 after behaviour cloning of the actor on the demos (Fig. 3 'TD3-BC')"),
+    "td3_lfd": AlgoEntry(
+        TD3LfD,
+        "TD3 pre-trained offline on the demos in its replay buffer, which keeps them online (Fig. 3 'TD3-LfD')",
+        AUTHORS_PRETRAIN_STEPS,
     ),
 }
 
