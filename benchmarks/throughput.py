@@ -1,0 +1,166 @@
+"""Throughput of the training step, against the machine's compute floor.
+
+    python benchmarks/throughput.py [--threads 2] [--steps 600] [--repeats 3] [--algos all]
+
+Prints, from one run:
+
+1. the float32 matmul rate (GFLOP/s), the compute floor;
+2. updates/s of one 10-critic ensemble update (batch 256: forward, backward, Adam) with our
+   vectorized ``CriticEnsemble`` and with a straightforward Python loop over ten ``nn.Sequential``
+   critics, for two hidden layers of 256 (the default) and one (the paper's text);
+3. environment steps/s of the online training step (act, env step, store, update) on Hopper-v5
+   for A-SILfD at the default and paper-text networks and for every other registered algorithm
+   at its defaults, measured after the random start steps so that every step trains;
+   A-SILfD's is set against the floor its FLOPs imply.
+
+Each figure is the median of ``--repeats`` timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from dataclasses import replace
+
+import numpy as np
+import torch
+from torch import nn
+
+from algorithms.base import Transition
+from algorithms.networks import CriticEnsemble, mlp
+from harness.demos import load_demos
+from harness.envs import get_task, make_env
+from harness.registry import ALGORITHMS
+
+OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
+PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")  # skipped: online cost only
+
+
+def median_rate(fn, count: int, repeats: int) -> float:
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(count):
+            fn()
+        rates.append(count / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def matmul_gflops(repeats: int) -> float:
+    a, b = torch.randn(2048, 2048), torch.randn(2048, 2048)
+    a @ b
+    rate = median_rate(lambda: a @ b, 10, repeats)
+    return rate * 2 * 2048**3 / 1e9
+
+
+class LoopEnsemble(nn.Module):
+    """The straightforward alternative: N separate critics, evaluated one after another."""
+
+    def __init__(self, hidden):
+        super().__init__()
+        self.critics = nn.ModuleList(mlp([OBS + ACT, *hidden, 1]) for _ in range(N))
+
+    def forward(self, obs, act):
+        x = torch.cat([obs, act], -1)
+        return torch.stack([q(x).squeeze(-1) for q in self.critics])
+
+
+def ensemble_update_rate(module: nn.Module, repeats: int) -> float:
+    opt = torch.optim.Adam(module.parameters(), lr=1e-3)
+    obs, act, y = torch.randn(BATCH, OBS), torch.randn(BATCH, ACT), torch.randn(BATCH)
+
+    def step():
+        loss = ((module(obs, act) - y) ** 2).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    for _ in range(5):
+        step()
+    return median_rate(step, 50, repeats)
+
+
+def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int) -> float:
+    """Dense-layer FLOPs of one default training step (batch 256)."""
+    def mlp_macs(sizes):
+        return sum(i * o for i, o in zip(sizes[:-1], sizes[1:]))
+    critic = mlp_macs([OBS + ACT, *hidden, 1])
+    actor = mlp_macs([OBS, *hidden, ACT])
+    macs = 3 * n_critics * critic  # critic forward + backward (input and weight grads)
+    macs += m * critic + actor  # target: M target critics and the target actor
+    # Actor update: N critics forward and backward (input grads only), actor fwd + bwd.
+    macs += (2 * n_critics * critic + 3 * actor) / policy_delay
+    return 2 * BATCH * macs
+
+
+def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, threads: int) -> float:
+    torch.set_num_threads(threads)
+    task = get_task("Hopper-v5")
+    entry = ALGORITHMS[algo_name]
+    base = entry.make_config(task, {})
+    fields = {f: 0 for f in PRETRAIN_FIELDS if hasattr(base, f)}
+    cfg = replace(entry.make_config(task, {**fields, **overrides}), start_steps=300)
+    rates = []
+    for repeat in range(repeats):
+        algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=repeat)
+        if algo.uses_demos:
+            algo.pretrain(load_demos("expert", task))
+        env = make_env(task)
+        obs, _ = env.reset(seed=repeat)
+
+        def one_step():
+            nonlocal obs
+            action = algo.act(obs, explore=True)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
+            algo.update()
+            obs = next_obs
+            if terminated or truncated:
+                algo.end_episode()
+                obs, _ = env.reset()
+
+        for _ in range(400):  # past the start steps: every step now acts with the policy
+            one_step()
+        rates.append(median_rate(one_step, steps, 1))
+    return statistics.median(rates)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--steps", type=int, default=600, help="timed env steps per repeat")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--algos", default="all", help="comma-separated, or 'all'")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    np.random.seed(0)
+
+    floor = matmul_gflops(args.repeats)
+    print(f"torch {torch.__version__}, {args.threads} threads, median of {args.repeats}")
+    print(f"float32 2048² matmul: {floor:.0f} GFLOP/s\n")
+
+    print("| critic ensemble update (N=10, batch 256) | vectorized upd/s | loop upd/s | ratio |")
+    print("|---|---|---|---|")
+    for hidden in ((256, 256), (256,)):
+        vec = ensemble_update_rate(CriticEnsemble(OBS, ACT, hidden, N), args.repeats)
+        loop = ensemble_update_rate(LoopEnsemble(hidden), args.repeats)
+        print(f"| hidden {hidden} | {vec:.0f} | {loop:.0f} | {vec / loop:.2f}× |")
+
+    print("\n| algorithm (Hopper-v5) | network | env steps/s | GFLOP/step | floor steps/s | of floor |")
+    print("|---|---|---|---|---|---|")
+    runs = [("asilfd", {}, "2×256 (default)"), ("asilfd", {"hidden": (256,)}, "1×256 (paper text)")]
+    names = list(ALGORITHMS) if args.algos == "all" else args.algos.split(",")
+    runs += [(name, {}, "default") for name in names if name != "asilfd"]
+    for name, overrides, label in runs:
+        rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads)
+        cfg = ALGORITHMS[name].make_config(get_task("Hopper-v5"), overrides)
+        flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay)
+        gflop = flops * cfg.utd / 1e9
+        ideal = floor / gflop
+        print(f"| {name} | {label} | {rate:.1f} | {gflop:.2f} | {ideal:.0f} | {rate / ideal:.0%} |")
+
+
+if __name__ == "__main__":
+    main()
