@@ -19,6 +19,7 @@ from harness.envs import HarnessError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
     "algos": ("harness.cli", "list the algorithms with a one-line description"),
+    "demos": ("harness.demos_cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
 
 
@@ -29,8 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     d = RunConfig()
     parser.add_argument("--algo", help=f"algorithm (see `harness algos`; default {d.algo})")
     parser.add_argument("--task", help=f"task: Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5 (default {d.task})")
-    parser.add_argument("--demos", help=f"demo set expert|mixed|imperfect, an .npz path, or none (default {d.demos})")
+    parser.add_argument("--demos", help="demo set expert|mixed|imperfect (or a name from `harness demos list`), "
+                        f"minari:<dataset_id>, an .npz path, or none (default {d.demos})")
     parser.add_argument("--demos-dir", help="directory of demo sets (default $HARNESS_DEMOS_DIR, else the user cache)")
+    parser.add_argument("--no-fetch", action="store_true",
+                        help="never download a missing demo set of the paper's (default: fetch it)")
     parser.add_argument("--seed", type=int, help=f"random seed (default {d.seed})")
     parser.add_argument("--steps", type=int, help=f"online environment steps (default {d.steps})")
     parser.add_argument("--eval-every", type=int, help=f"steps between evaluations (default {d.eval_every})")
@@ -68,10 +72,13 @@ def main_run(args: argparse.Namespace) -> int:
                       "eval_episodes", "checkpoint_every", "threads", "device")
             if getattr(args, k) is not None
         }
+        if args.no_fetch:
+            cli_values["fetch_demos"] = False
         run = build(RunConfig, {**file_values, **cli_values}, where=str(args.config or "options"))
         overrides = {**overrides, **parse_overrides(args.set)}
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         demos_tag = Path(run.demos).stem if run.demos.endswith(".npz") else run.demos
+        demos_tag = demos_tag.replace(":", "-").replace("/", "-")  # minari:ns/name-v0
         out = args.out or Path("runs") / f"{run.algo}_{run.task}_{demos_tag}_s{run.seed}_{stamp}"
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
     print(f"run directory: {trainer.run_dir}", file=sys.stderr)

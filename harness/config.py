@@ -33,9 +33,12 @@ class RunConfig:
     task: str = "Hopper-v5"
     """Gymnasium task id"""
     demos: str = "expert"
-    """demo set (expert, mixed, imperfect), a path to an .npz file, or 'none'"""
+    """demo set (expert, mixed, imperfect, or a stored set's name), minari:<dataset_id>, a path
+    to an .npz file, or 'none'"""
     demos_dir: str | None = None
     """where demo sets live (default: $HARNESS_DEMOS_DIR, else the user cache directory)"""
+    fetch_demos: bool = True
+    """fetch a missing demo set of the paper's from its upstream repository (--no-fetch: False)"""
     seed: int = 10
     """seed of networks, buffers, exploration and environments"""
     steps: int = 500_000

@@ -20,12 +20,16 @@ What the loader derives:
 - returns: the sum of each episode's rewards, checked against ``episode_returns``.
 
 Demo sets: ``expert`` (4 OPOLO trajectories), ``imperfect`` (4 SAIL trajectories) and ``mixed``
-(the first 2 expert + the first 2 imperfect, as the authors' ``mix`` files are built).
+(the first 2 expert + the first 2 imperfect, as the authors' ``mix`` files are built). A set is
+one file per task in ``<demos dir>/<folder>/`` (``opolo_expert``, ``sail_imperfect``, or the
+set's own name), named as upstream; files of the harness's own format (``demo_format.py``) are
+recognised by their content. ``minari:<dataset_id>`` reads a local Minari dataset.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import zipfile
 from pathlib import Path
 
@@ -41,6 +45,9 @@ DEMOS_DIR_ENV = "HARNESS_DEMOS_DIR"
 REQUIRED_KEYS = ("obs", "actions", "rewards", "episode_returns")
 TIME_STEP = 1.0 / 1000  # the time feature's decrement per step
 MAX_FILE_BYTES = 2 * 1024**3
+MINARI_PREFIX = "minari:"
+SET_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
+RESERVED_NAMES = ("mixed", "none", *QUALITY_DIRS.values())
 
 
 class DemoError(HarnessError):
@@ -63,20 +70,42 @@ def default_demos_dir() -> Path:
     return Path(platformdirs.user_cache_dir("asilfd-harness")) / "demos"
 
 
+def set_dir(demos_dir: Path, name: str) -> Path:
+    """The folder of a demo set: the paper's folder names for ``expert`` and ``imperfect``, the
+    set's own name for any other (``harness demos import --name``, ``authors_mix``)."""
+    return Path(demos_dir) / QUALITY_DIRS.get(name, name)
+
+
+def demo_file_name(task: TaskSpec, score: float, episodes: int) -> str:
+    """The upstream naming convention, which every stored set keeps."""
+    return f"expert_data_no_img_{task.family}_scores_{round(score)}_episodes_{episodes}.npz"
+
+
 def find_demo_file(demos_dir: Path, task: TaskSpec, quality: str) -> Path:
-    folder = demos_dir / QUALITY_DIRS[quality]
-    matches = sorted(folder.glob(f"expert_data_no_img_{task.family}_scores_*_episodes_*.npz"))
+    folder = set_dir(demos_dir, quality)
+    pattern = f"expert_data_no_img_{task.family}_scores_*_episodes_*.npz"
+    matches = sorted(folder.glob(pattern))
     if not matches:
         raise MissingDemos(
-            f"no {quality} demonstrations for {task.env_id} in {folder} "
-            f"(expected expert_data_no_img_{task.family}_scores_*_episodes_*.npz)",
+            f"no {quality} demonstrations for {task.env_id} in {folder} (expected {pattern})",
             quality, task, demos_dir,
+        )
+    if len(matches) > 1:
+        raise DemoError(
+            f"{len(matches)} {quality} demo files for {task.env_id} in {folder} "
+            f"({', '.join(m.name for m in matches)}); keep one"
         )
     return matches[0]
 
 
+def is_set_name(name: str) -> bool:
+    """Whether ``name`` can name a stored demo set (a plain word, not a path)."""
+    return bool(SET_NAME.fullmatch(name)) and name not in RESERVED_NAMES and not name.endswith(".npz")
+
+
 def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demonstrations:
-    """A demo set by name (``expert``, ``mixed``, ``imperfect``) or a path to an ``.npz`` file."""
+    """A demo set by name (``expert``, ``mixed``, ``imperfect``, or a set stored under another
+    name), ``minari:<dataset_id>`` (a locally installed Minari dataset) or an ``.npz`` path."""
     demos_dir = Path(demos_dir) if demos_dir is not None else default_demos_dir()
     if spec in QUALITY_DIRS:
         return load_demo_file(find_demo_file(demos_dir, task, spec), task)
@@ -86,11 +115,18 @@ def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demo
         return Demonstrations.concatenate(
             [expert.select([0, 1]), imperfect.select([0, 1])], source=f"mixed:{task.env_id}"
         )
+    if spec.startswith(MINARI_PREFIX):
+        from harness.demo_minari import load_minari_demos
+
+        return load_minari_demos(spec[len(MINARI_PREFIX):], task)
     path = Path(spec)
+    if path.suffix != ".npz" and is_set_name(spec) and set_dir(demos_dir, spec).is_dir():
+        return load_demo_file(find_demo_file(demos_dir, task, spec), task)
     if path.suffix == ".npz" or path.exists():
         return load_demo_file(path, task)
     raise DemoError(
-        f"demos {spec!r} is neither a demo set ({', '.join(DEMO_SETS)}) nor an existing file"
+        f"demos {spec!r} is neither a demo set ({', '.join(DEMO_SETS)}, or a set stored in "
+        f"{demos_dir}: see `harness demos list`), minari:<dataset_id>, nor an existing file"
     )
 
 
@@ -101,6 +137,10 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
     if path.stat().st_size > MAX_FILE_BYTES:
         raise DemoError(f"demo file {path} is larger than {MAX_FILE_BYTES} bytes")
     if not zipfile.is_zipfile(path):
+        with open(path, "rb") as f:
+            starts_like_zip = f.read(4) == b"PK\x03\x04"
+        if starts_like_zip:  # the zip directory sits at the end: a cut-off download loses it
+            raise DemoError(f"demo file {path} is truncated or corrupt (its zip directory is missing)")
         raise DemoError(f"demo file {path} is not an .npz archive (not a zip file)")
     arrays: dict[str, np.ndarray] = {}
     try:
@@ -125,6 +165,10 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
 def load_demo_file(path: Path | str, task: TaskSpec) -> Demonstrations:
     path = Path(path)
     arrays = _read_arrays(path)
+    from harness.demo_format import is_canonical, load_canonical
+
+    if is_canonical(arrays):  # the harness's own format (docs/demos.md)
+        return load_canonical(path, arrays, task)
 
     def fail(problem: str) -> DemoError:
         return DemoError(f"demo file {path}: {problem}")

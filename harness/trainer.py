@@ -36,7 +36,7 @@ from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, Transition
 from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
-from harness.demos import load_demos
+from harness.demo_store import ensure_demos
 from harness.envs import HarnessError, get_task, make_env
 from harness.registry import get_algo
 
@@ -351,11 +351,12 @@ class Trainer:
 
 
 def load_run_demos(run: RunConfig) -> Demonstrations | None:
-    """The run's demonstrations (``demos: none`` gives None)."""
+    """The run's demonstrations (``demos: none`` gives None); a missing set of the paper's is
+    fetched first unless ``run.fetch_demos`` is off (``harness.demo_store.ensure_demos``)."""
     if run.demos == "none":
         return None
     demos_dir = Path(run.demos_dir) if run.demos_dir else None
-    return load_demos(run.demos, get_task(run.task), demos_dir)
+    return ensure_demos(run.demos, get_task(run.task), demos_dir, fetch=run.fetch_demos)
 
 
 # ---------------------------------------------------------------------- run directory files
