@@ -20,6 +20,13 @@ TINY_PARAMS = {
 }
 
 
+@pytest.fixture(autouse=True)
+def no_network_fetch(monkeypatch):
+    """A test that finds a demo set missing must never reach the internet: fetches go to a
+    loopback port where nothing listens (tests that fetch start their own local server)."""
+    monkeypatch.setenv("HARNESS_DEMOS_URL", "http://127.0.0.1:9")
+
+
 @pytest.fixture(scope="session")
 def demos_dir() -> Path:
     if not (DEMOS_DIR / "opolo_expert").is_dir():
