@@ -19,6 +19,7 @@ from harness.envs import HarnessError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
     "algos": ("harness.cli", "list the algorithms with a one-line description"),
+    "report": ("harness.report", "build the PDF report of a sweep"),
     "demos": ("harness.demos_cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
 

@@ -1,0 +1,38 @@
+"""``harness report SWEEP``: the PDF report of a sweep, from its results files alone.
+
+What the report contains and how its numbers are computed: ``docs/reports.md``. Nothing here
+imports torch; matplotlib and pandas are imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("sweep", help="sweep name (a directory under --storage) or a path to a sweep directory")
+    parser.add_argument("--storage", type=Path, default=Path("results"),
+                        help="where sweeps live (default: results)")
+    parser.add_argument("--out", type=Path,
+                        help="PDF to write (default: SWEEP_DIR/report.pdf); its figures and tables go into "
+                             "the folder of the same name without .pdf")
+    parser.add_argument("--reps", type=int, default=None, help="bootstrap resamples (default 2000)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from reports import stats
+    from reports.load import load_sweep, resolve_sweep
+    from reports.pdf import build_report
+
+    path = resolve_sweep(args.sweep, args.storage)
+    results = load_sweep(path)
+    report = build_report(results, args.out or path / "report.pdf", reps=args.reps or stats.REPS)
+    not_finished = int((results.trials["status"] != "finished").sum())
+    print(f"report: {report.pdf} ({len(report.pages)} pages: {', '.join(report.pages)})")
+    print(f"figures and tables: {report.folder}/ ({len(report.files) - 1} files)")
+    if not_finished:
+        print(f"note: {not_finished} of {len(results.trials)} trials not finished; marked in the report",
+              file=sys.stderr)
+    return 0

@@ -1,0 +1,248 @@
+"""Figures: learning curves (the paper's Figure 4), the ablations (Figures 5 and 6) and the
+aggregate statistics. Built on ``matplotlib.figure.Figure`` directly (no pyplot, no global
+backend), so a report can be built inside any process.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import textwrap
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+from harness.envs import TASKS
+from reports.load import DEMOS_ORDER, FINISHED, TASK_ORDER, SweepResults, method_sort_key, ordered
+from reports.stats import SCORES
+from reports.table1 import seed_mean_curve
+
+PAGE = (11.69, 8.27)  # A4 landscape, inches
+PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"]
+REFERENCE_COLOR = "#d62728"  # A-SILfD (default) is always red
+ASILFD_RATIO = 0.25  # A-SILfD's default ratio α (algorithms/asilfd.py; not imported: it imports torch)
+OFF_SCALE = 1 / 3  # the basic-reward line is left off a panel whose data stay below this share of it
+
+
+def steps_formatter(value: float, _pos=None) -> str:
+    if value == 0:
+        return "0"
+    if abs(value) >= 1000:
+        return f"{value / 1000:g}k"
+    return f"{value:g}"
+
+
+def method_colors(methods: list[tuple[str, str, str]]) -> dict[str, str]:
+    """(method, algo, variant) → a colour, stable for a method across all figures of a report."""
+    colors, i = {}, 0
+    for method, algo, variant in sorted(methods, key=lambda t: method_sort_key(t[1], t[2])):
+        if algo == "asilfd" and variant == "default":
+            colors[method] = REFERENCE_COLOR
+        else:
+            colors[method] = PALETTE[i % len(PALETTE)]
+            i += 1
+    return colors
+
+
+def panel_notes(trials: pd.DataFrame, has_evals: set[tuple[str, str]],
+                labels: dict) -> dict[tuple[str, str], str]:
+    """Per (demos, task) panel: what is missing there. ``trials`` has group, demos, task, status."""
+    out = {}
+    for (demos, task), cell in trials.groupby(["demos", "task"]):
+        if (demos, task) not in has_evals:
+            counts = cell["status"].value_counts()
+            out[(demos, task)] = "no evaluations yet:\n" + ", ".join(f"{n} {s}" for s, n in counts.items())
+            continue
+        lines = [f"† {labels.get(g, g)}: {int((part['status'] == FINISHED).sum())}/{len(part)} seeds finished"
+                 for g, part in cell.groupby("group", sort=False) if (part["status"] != FINISHED).any()]
+        if lines:
+            out[(demos, task)] = "\n".join(lines)
+    return out
+
+
+def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple], title: str,
+                  notes: list[str] | None = None) -> Figure:
+    """A demos × task grid of panels; per panel one line per group (mean over seeds ±1 std).
+
+    ``evals`` needs the columns group, demos, task, seed, x, return; ``trials`` (group, demos,
+    task, status) says what is missing or unfinished in each panel; ``groups`` lists
+    (group, legend label, colour) in legend order.
+    """
+    demos_rows = ordered(trials["demos"].unique(), DEMOS_ORDER)
+    task_cols = ordered(trials["task"].unique(), TASK_ORDER)
+    marks = panel_notes(trials, set(zip(evals["demos"], evals["task"])), {g: label for g, label, _ in groups})
+    fig = Figure(figsize=PAGE, layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(demos_rows), len(task_cols), squeeze=False))
+    handles = {}
+    for r, demos in enumerate(demos_rows):
+        for c, task in enumerate(task_cols):
+            ax = axes[r, c]
+            cell = evals[(evals["demos"] == demos) & (evals["task"] == task)]
+            top = -math.inf
+            for group, label, color in groups:
+                part = cell[cell["group"] == group]
+                if part.empty:
+                    continue
+                curve = seed_mean_curve(part)
+                std = curve["std"].fillna(0.0)
+                (line,) = ax.plot(curve["x"], curve["mean"], color=color, lw=1.6, label=label)
+                ax.fill_between(curve["x"], curve["mean"] - std, curve["mean"] + std, color=color, alpha=0.18, lw=0)
+                handles[label] = line
+                top = max(top, float((curve["mean"] + std).max()))
+            basic = TASKS[task].basic_reward
+            if cell.empty:
+                ax.text(0.5, 0.5, marks.get((demos, task), "no evaluations"), ha="center", va="center",
+                        transform=ax.transAxes, color="0.4")
+            else:
+                if (demos, task) in marks:
+                    ax.text(0.02, 0.03, marks[(demos, task)], ha="left", va="bottom", transform=ax.transAxes,
+                            fontsize=7, color="#a04000", bbox={"facecolor": "white", "alpha": 0.75, "lw": 0})
+                if top >= OFF_SCALE * basic:
+                    handles["basic reward"] = ax.axhline(basic, color="0.25", ls="--", lw=1.0, label="basic reward")
+                else:
+                    ax.text(0.98, 0.97, f"basic reward {basic:.0f} off scale ↑", ha="right", va="top",
+                            transform=ax.transAxes, fontsize=7, color="0.35")
+            ax.xaxis.set_major_formatter(FuncFormatter(steps_formatter))
+            ax.xaxis.set_major_locator(MaxNLocator(5))
+            ax.yaxis.set_major_locator(MaxNLocator(5))
+            ax.tick_params(labelsize=8)
+            ax.grid(alpha=0.25, lw=0.5)
+            if cell.empty:
+                ax.set_xticks([])
+                ax.set_yticks([])
+            if r == 0:
+                ax.set_title(task, fontsize=10)
+            if c == 0:
+                ax.set_ylabel(f"{demos} demos\nevaluation return", fontsize=9)
+            if r == len(demos_rows) - 1:
+                ax.set_xlabel("environment steps", fontsize=9)
+    labels = [label for _, label, _ in groups if label in handles]
+    labels += ["basic reward"] if "basic reward" in handles else []
+    ncol = len(labels) if len(labels) <= 7 else math.ceil(len(labels) / 2)
+    fig.legend([handles[k] for k in labels], labels, loc="upper center", bbox_to_anchor=(0.5, 0.968),
+               ncol=ncol, fontsize=9, frameon=False)
+    _title_and_notes(fig, title, notes or [], top=0.965 - 0.032 * math.ceil(len(labels) / ncol))
+    return fig
+
+
+def _title_and_notes(fig: Figure, title: str, notes: list[str], note_size: float = 7.5, top: float = 0.965) -> None:
+    """A title above the layout (a legend may sit between it and ``top``) and notes below it."""
+    fig.text(0.5, 0.995, title, ha="center", va="top", fontsize=12, weight="bold")
+    notes = [line for note in notes for line in textwrap.wrap(note, int(1400 / note_size))]
+    if notes:
+        fig.text(0.01, 0.004, "\n".join(notes), fontsize=note_size, color="0.25", va="bottom")
+    bottom = 0.022 * len(notes)
+    fig.get_layout_engine().set(rect=(0, bottom, 1, top - bottom))
+
+
+# ---------------------------------------------------------------------- the three curve figures
+def figure4(results: SweepResults, colors: dict[str, str], notes: list[str]) -> Figure:
+    evals = results.by_demo_set(results.evals).assign(group=lambda f: f["method"])
+    trials = results.by_demo_set(results.trials).assign(group=lambda f: f["method"])
+    order = sorted(zip(trials["method"], trials["label"], trials["algo"], trials["variant"]),
+                   key=lambda t: method_sort_key(t[2], t[3]))
+    groups = [(m, label, colors[m]) for m, label, _, _ in dict.fromkeys(order)]
+    return curves_figure(evals, trials, groups, "Figure 4: learning curves (mean over seeds, ±1 std)", notes)
+
+
+def ablation(results: SweepResults, param: str, default: Any) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(evals, trials) of an ablation of A-SILfD's ``param``, with ``group`` = its resolved value.
+
+    Trials are compared when their overrides (trial.json) are equal once ``param`` is left out,
+    whatever their variants are named: budget scaling and sweep-wide parameters stay in both.
+    Per task × demo set, the largest such family with two or more values of ``param`` is kept,
+    one trial per (value, seed); cells without one are left out.
+    """
+    trials = results.trials[(results.trials["algo"] == "asilfd") & results.trials["task"].isin(TASKS)].copy()
+    trials["group"] = [p.get(param, o.get(param, default)) for p, o in zip(trials["params"], trials["overrides"])]
+    trials["rest"] = [json.dumps({k: v for k, v in o.items() if k != param}, sort_keys=True, default=str)
+                      for o in trials["overrides"]]
+    trials = trials.sort_values("variant", key=lambda v: v != "default", kind="stable")
+    kept = []
+    for _, cell in trials.groupby(["task", "demos"]):
+        families = [f for _, f in cell.groupby("rest") if f["group"].nunique() > 1]
+        if families:
+            best = max(families, key=lambda f: (f["group"].nunique(), len(f)))
+            kept.append(best.drop_duplicates(["group", "seed"]))
+    if not kept:
+        return results.evals.iloc[:0].assign(group=None), trials.iloc[:0]
+    trials = pd.concat(kept)
+    return results.evals.merge(trials[["trial_id", "group"]], on="trial_id"), trials
+
+
+def figure5(results: SweepResults, notes: list[str]) -> Figure | None:
+    """With and without the policy constraint (the paper's Figure 5), when both are in the sweep."""
+    evals, trials = ablation(results, "constraint", True)
+    if trials.empty or evals.empty:
+        return None
+    groups = [(True, "A-SILfD (with the policy constraint)", "black"),
+              (False, "Basic (no policy constraint)", REFERENCE_COLOR)]
+    return curves_figure(evals, trials, groups, "Figure 5: the importance of the policy constraint", notes)
+
+
+def figure6(results: SweepResults, notes: list[str]) -> Figure | None:
+    """A-SILfD at each value of the B_e ratio (the paper's Figure 6), when the sweep has several."""
+    evals, trials = ablation(results, "ratio", ASILFD_RATIO)
+    if trials.empty or evals.empty:
+        return None
+    trials["group"] = trials["group"].astype(float)
+    evals["group"] = evals["group"].astype(float)
+    values = sorted(trials["group"].unique())
+    groups = [(v, f"ratio={v:g}" + (" (default)" if v == ASILFD_RATIO else ""), PALETTE[i % len(PALETTE)])
+              for i, v in enumerate(values)]
+    return curves_figure(evals, trials, groups, "Figure 6: share of each mini-batch drawn from B_e (ratio)", notes)
+
+
+# ---------------------------------------------------------------------- statistics
+def _intervals(ax, labels: list[str], est, lo, hi, colors: list[str]) -> None:
+    y = np.arange(len(labels))[::-1]
+    ax.barh(y, np.asarray(hi) - np.asarray(lo), left=lo, height=0.55, color=colors, alpha=0.5)
+    ax.scatter(est, y, marker="|", s=250, c="black", linewidths=2, zorder=3, clip_on=False)
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.tick_params(axis="x", labelsize=8)
+    ax.grid(axis="x", alpha=0.3, lw=0.5)
+    ax.set_ylim(-0.7, len(labels) - 0.3)
+    low, high = float(np.nanmin([*lo, *est])), float(np.nanmax([*hi, *est]))
+    pad = 0.08 * (high - low) or 0.05 * max(abs(high), 1e-3)
+    ax.set_xlim(low - pad, high + pad)
+
+
+def stats_figure(aggregate: pd.DataFrame, improvement: pd.DataFrame, colors: dict[str, str],
+                 notes: list[str]) -> Figure:
+    fig = Figure(figsize=PAGE, layout="constrained")
+    axes = fig.subplots(len(SCORES), 3, squeeze=False)
+    for r, score in enumerate(SCORES):
+        for c, statistic in enumerate(("IQM", "Mean")):
+            ax = axes[r, c]
+            part = aggregate[(aggregate["score"] == score) & (aggregate["statistic"] == statistic)]
+            if part.empty:
+                ax.text(0.5, 0.5, "no finished trials", ha="center", va="center", transform=ax.transAxes)
+                ax.set_axis_off()
+                continue
+            labels = [f"{label}\n({runs} run{'s' * (runs != 1)}, {strata} cell{'s' * (strata != 1)})"
+                      for label, runs, strata in
+                      zip(part["label"], part["runs"], part["strata"])]
+            _intervals(ax, labels, part["estimate"], part["ci_low"], part["ci_high"],
+                       [colors.get(m, "0.5") for m in part["method"]])
+            ax.set_title(f"{statistic} of {score} score", fontsize=10)
+            ax.set_xlabel("normalised score (÷ basic reward)", fontsize=8)
+            if c == 1:
+                ax.tick_params(labelleft=False)
+        ax = axes[r, 2]
+        part = improvement[improvement["score"] == score]
+        if part.empty:
+            ax.text(0.5, 0.5, "no A-SILfD (default) runs\nand other methods on the same tasks",
+                    ha="center", va="center", transform=ax.transAxes, fontsize=9)
+            ax.set_axis_off()
+            continue
+        _intervals(ax, part["other"].tolist(), part["probability"], part["ci_low"], part["ci_high"],
+                   [REFERENCE_COLOR] * len(part))
+        ax.axvline(0.5, color="0.3", ls=":", lw=1)
+        ax.set_xlim(-0.03, 1.03)
+        ax.set_title(f"P({part['reference'].iloc[0]} > Y), {score} score", fontsize=10)
+        ax.set_xlabel("probability of improvement", fontsize=8)
+    _title_and_notes(fig, "Aggregate statistics across tasks (95% stratified-bootstrap CIs)", notes)
+    return fig

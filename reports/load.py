@@ -1,0 +1,286 @@
+"""A sweep directory (``docs/results.md``) → pandas.
+
+``load_sweep`` returns a ``SweepResults``: the sweep's ``sweep.json`` as a dict, one row per
+trial (found on disk or listed in ``sweep.json`` without a directory yet) and one tidy row per
+evaluation of every trial. Nothing is dropped silently: a trial that is missing, still running,
+failed or unreadable keeps its row with a ``status`` saying so, and the report marks it.
+
+Evaluation steps are aligned across seeds here, once (``grid_step``): the trainer evaluates at
+the first episode end after every ``eval_every`` steps, so two seeds' k-th evaluations sit at
+different steps (e.g. 2,234 and 2,871). Each evaluation is placed at the grid step that
+scheduled it, ``eval_every · floor(step / eval_every)``; the last evaluation of a finished trial
+(taken when its budget ran out) is placed at the budget.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from harness.envs import TASKS, HarnessError, suggest
+
+PAPER_BUDGET = 500_000
+"""online steps of the paper's Table 1"""
+PAPER_EVAL_EVERY, PAPER_EVAL_EPISODES, PAPER_SEEDS = 2000, 10, (10, 20, 30)
+
+TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
+DEMOS_ORDER = ("expert", "mixed", "imperfect")  # Figure 4's row order
+ALGO_ORDER = ("redq", "redq_bc", "redq_lfd", "td3", "td3_bc", "asilfd")  # Table 1's row order
+ALGO_LABELS = {"asilfd": "A-SILfD", "redq": "REDQ", "redq_bc": "REDQ-BC", "redq_lfd": "REDQ-LfD",
+               "td3": "TD3", "td3_bc": "TD3+BC", "td3_bc_init": "TD3 (BC init)", "td3_lfd": "TD3-LfD"}
+DEFAULT_VARIANT = "default"
+NO_DEMOS = "none"
+"""the demo set of a method that uses none (REDQ, TD3): it runs once per task and seed"""
+
+# Trial status in the report. A trial is finished when its status.json says so at its budget;
+# failed when sweep.json records an error for it; unfinished when it started and has not
+# finished (running now, or interrupted); not started when its directory holds no status;
+# missing when sweep.json lists it and it has no directory.
+FINISHED, FAILED, UNFINISHED, NOT_STARTED, MISSING = "finished", "failed", "unfinished", "not started", "missing"
+
+RETURN = "eval/return_mean"
+
+
+@dataclass
+class SweepResults:
+    name: str
+    path: Path
+    meta: dict[str, Any]
+    """``sweep.json`` (empty when the file is missing)"""
+    trials: pd.DataFrame
+    """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
+    step, steps, eval_every, eval_episodes, evaluations, wall_time, error, overrides, params"""
+    evals: pd.DataFrame
+    """one row per evaluation: trial_id, method, label, algo, variant, task, demos, seed,
+    step (as logged), x (aligned grid step), return, return_std"""
+
+    @property
+    def demo_sets(self) -> list[str]:
+        """The sweep's demo sets, 'none' left out unless it is the only one."""
+        sets = ordered(set(self.trials["demos"]) - {NO_DEMOS}, DEMOS_ORDER)
+        return sets or [NO_DEMOS]
+
+    def by_demo_set(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """``frame`` (trials or evals) with the rows of methods that use no demos repeated under
+        every demo set, so REDQ sits beside A-SILfD in each row of Figure 4 and block of Table 1."""
+        frame = frame[frame["task"].isin(TASKS)]  # a listed trial of unknown task is only in the trial list
+        if self.demo_sets == [NO_DEMOS]:
+            return frame
+        none = frame[frame["demos"] == NO_DEMOS]
+        return pd.concat([frame[frame["demos"] != NO_DEMOS], *(none.assign(demos=d) for d in self.demo_sets)],
+                         ignore_index=True)
+
+    @property
+    def budget(self) -> int:
+        steps = self.meta.get("steps")
+        if isinstance(steps, (int, float)) and steps > 0:
+            return int(steps)
+        return int(self.trials["steps"].max()) if self.trials["steps"].notna().any() else 0
+
+
+def method_key(algo: str, variant: str) -> str:
+    return algo if variant == DEFAULT_VARIANT else f"{algo} [{variant}]"
+
+
+def method_label(algo: str, variant: str) -> str:
+    name = ALGO_LABELS.get(algo, algo)
+    return name if variant == DEFAULT_VARIANT else f"{name} [{variant}]"
+
+
+def method_sort_key(algo: str, variant: str) -> tuple:
+    rank = ALGO_ORDER.index(algo) if algo in ALGO_ORDER else len(ALGO_ORDER)
+    return (rank, algo, variant != DEFAULT_VARIANT, variant)
+
+
+def ordered(values, order: tuple[str, ...]) -> list[str]:
+    """``values`` (unique) in ``order`` first, then the rest alphabetically."""
+    values = set(values)
+    return [v for v in order if v in values] + sorted(values - set(order))
+
+
+def grid_step(step: int, eval_every: int, budget: int, last_of_finished: bool) -> int:
+    """The evaluation grid step a logged evaluation belongs to (see the module docstring)."""
+    if last_of_finished or step >= budget:
+        return int(budget)
+    return int(eval_every * (step // eval_every))
+
+
+# ---------------------------------------------------------------------- locating a sweep
+def resolve_sweep(sweep: str | Path, storage: str | Path = "results") -> Path:
+    """A sweep name under ``storage``, or a path to a sweep directory."""
+    given = Path(sweep)
+    if given.is_dir() and ((given / "sweep.json").exists() or (given / "trials").is_dir()):
+        return given
+    candidate = Path(storage) / str(sweep)
+    if candidate.is_dir():
+        if (candidate / "sweep.json").exists() or (candidate / "trials").is_dir():
+            return candidate
+        raise HarnessError(f"{candidate} is not a sweep directory (it has neither sweep.json nor trials/)")
+    storage = Path(storage)
+    known = sorted(p.name for p in storage.iterdir()
+                   if p.is_dir() and (p / "sweep.json").exists()) if storage.is_dir() else []
+    if not known:
+        raise HarnessError(f"unknown sweep {str(sweep)!r}: no such directory, and no sweeps under "
+                           f"{storage}/ (run `harness sweep NAME` first, or pass --storage or a path)")
+    raise HarnessError(f"unknown sweep {str(sweep)!r} under {storage}/.{suggest(str(sweep), known)}")
+
+
+# ---------------------------------------------------------------------- reading files
+def _read_json(path: Path) -> dict[str, Any]:
+    data = json.loads(path.read_text())
+    if not isinstance(data, dict):
+        raise ValueError(f"{path.name} holds a {type(data).__name__}, not an object")
+    return data
+
+
+def _listed_trials(meta: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """sweep.json's trial list (entries may be ids or objects) by trial id."""
+    out: dict[str, dict[str, Any]] = {}
+    for entry in meta.get("trials") or []:
+        if isinstance(entry, str):
+            out[entry] = {"trial_id": entry}
+        elif isinstance(entry, dict) and entry.get("trial_id") is not None:
+            out[str(entry["trial_id"])] = entry
+    return out
+
+
+def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any], pd.DataFrame]:
+    """One trial directory → its row and its metrics (empty when it has none yet)."""
+    row: dict[str, Any] = {"trial_id": trial_dir.name, **{k: listed.get(k) for k in (
+        "algo", "task", "demos", "seed", "variant", "overrides", "steps")}}
+    errors = []
+    try:
+        if (trial_dir / "trial.json").exists():
+            row.update({k: v for k, v in _read_json(trial_dir / "trial.json").items() if v is not None})
+    except (OSError, ValueError) as e:
+        errors.append(f"trial.json unreadable ({e})")
+    run: dict[str, Any] = {}
+    try:
+        config = yaml.safe_load((trial_dir / "config.yaml").read_text()) if (trial_dir / "config.yaml").exists() else {}
+        run, row["params"] = dict(config.get("run") or {}), dict(config.get("params") or {})
+    except (OSError, yaml.YAMLError, AttributeError) as e:
+        errors.append(f"config.yaml unreadable ({e})")
+    for key in ("algo", "task", "demos", "seed", "steps"):
+        if row.get(key) is None:
+            row[key] = run.get(key)
+    row["eval_every"] = run.get("eval_every")
+    row["eval_episodes"] = run.get("eval_episodes")
+    status: dict[str, Any] = {}
+    try:
+        if (trial_dir / "status.json").exists():
+            status = _read_json(trial_dir / "status.json")
+    except (OSError, ValueError) as e:
+        errors.append(f"status.json unreadable ({e})")
+    row["step"] = status.get("step")
+    steps = row.get("steps")
+    if status.get("status") == FINISHED and (not isinstance(steps, int) or int(status.get("step", 0)) >= steps):
+        row["status"] = FINISHED
+    elif listed.get("status") == FAILED:
+        row["status"] = FAILED
+    else:
+        row["status"] = UNFINISHED if status else NOT_STARTED
+    error = listed.get("error") if row["status"] != FINISHED else None
+    if error:
+        errors.append(str(error))
+    metrics = pd.DataFrame()
+    path = trial_dir / "metrics.csv"
+    if path.exists():
+        try:
+            metrics = pd.read_csv(path)
+        except pd.errors.EmptyDataError:
+            pass
+        except (OSError, pd.errors.ParserError, UnicodeDecodeError) as e:
+            errors.append(f"metrics.csv unreadable ({e})")
+    if not metrics.empty and {"step", RETURN} <= set(metrics.columns):
+        metrics = metrics.apply(pd.to_numeric, errors="coerce").dropna(subset=["step", RETURN])
+    else:
+        metrics = pd.DataFrame()
+    if errors:
+        row["error"] = "; ".join(errors)
+        if row["status"] in (UNFINISHED, NOT_STARTED) and any("unreadable" in e for e in errors):
+            row["status"] = "unreadable"
+    return row, metrics
+
+
+def load_sweep(path: str | Path) -> SweepResults:
+    """Read a sweep directory; raise ``HarnessError`` when it holds no evaluation at all."""
+    path = Path(path)
+    meta: dict[str, Any] = {}
+    if (path / "sweep.json").exists():
+        try:
+            meta = _read_json(path / "sweep.json")
+        except (OSError, ValueError) as e:
+            raise HarnessError(f"{path / 'sweep.json'} cannot be read: {e}") from e
+    name = str(meta.get("name") or path.name)
+    listed = _listed_trials(meta)
+    trial_dirs = sorted(p for p in (path / "trials").iterdir() if p.is_dir()) if (path / "trials").is_dir() else []
+    rows, evals = [], []
+    for trial_dir in trial_dirs:
+        row, metrics = _read_trial(trial_dir, listed.get(trial_dir.name, {}))
+        rows.append(row)
+        if not metrics.empty:
+            metrics = metrics.assign(trial_id=row["trial_id"])
+            evals.append(metrics)
+        row["evaluations"] = len(metrics)
+        row["wall_time"] = float(metrics["charts/wall_time"].iloc[-1]) if "charts/wall_time" in metrics else math.nan
+        if row["step"] is None and not metrics.empty:
+            row["step"] = int(metrics["step"].iloc[-1])
+    found = {r["trial_id"] for r in rows}
+    for trial_id, entry in listed.items():
+        if trial_id not in found:
+            rows.append({**{k: entry.get(k) for k in ("algo", "task", "demos", "seed", "variant", "overrides",
+                                                      "steps", "error")},
+                         "trial_id": trial_id, "status": MISSING, "evaluations": 0})
+    if not rows:
+        raise HarnessError(f"sweep {name!r} at {path} is empty: it has no trials yet")
+    trials = _trials_frame(rows)
+    if not evals:
+        counts = trials["status"].value_counts().to_dict()
+        raise HarnessError(f"sweep {name!r} at {path} has no evaluations yet "
+                           f"({len(trials)} trials: {', '.join(f'{n} {s}' for s, n in counts.items())})")
+    return SweepResults(name, path, meta, trials, _evals_frame(trials, evals))
+
+
+def _trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
+    columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "eval_every",
+               "eval_episodes", "evaluations", "wall_time", "error", "overrides", "params"]
+    trials = pd.DataFrame([{k: r.get(k) for k in columns} for r in rows], columns=columns)
+    trials["variant"] = trials["variant"].fillna(DEFAULT_VARIANT).astype(str)
+    trials["algo"] = trials["algo"].fillna("?").astype(str)
+    trials["task"] = trials["task"].fillna("?").astype(str)
+    trials["demos"] = trials["demos"].fillna("?").astype(str)
+    trials["overrides"] = [o if isinstance(o, dict) else {} for o in trials["overrides"]]
+    trials["params"] = [p if isinstance(p, dict) else {} for p in trials["params"]]
+    for column in ("seed", "step", "steps", "eval_every", "eval_episodes", "evaluations"):
+        trials[column] = pd.to_numeric(trials[column], errors="coerce").astype("Int64")
+    trials["wall_time"] = pd.to_numeric(trials["wall_time"], errors="coerce")
+    trials["method"] = [method_key(a, v) for a, v in zip(trials["algo"], trials["variant"])]
+    trials["label"] = [method_label(a, v) for a, v in zip(trials["algo"], trials["variant"])]
+    unknown = sorted(set(trials["task"]) - set(TASKS) - {"?"})
+    if unknown:
+        raise HarnessError(f"trials of unknown task {unknown[0]!r}.{suggest(unknown[0], list(TASKS))}")
+    return trials.sort_values(["task", "demos", "method", "seed", "trial_id"], ignore_index=True)
+
+
+def _evals_frame(trials: pd.DataFrame, evals: list[pd.DataFrame]) -> pd.DataFrame:
+    frame = pd.concat(evals, ignore_index=True)
+    keys = ["trial_id", "method", "label", "algo", "variant", "task", "demos", "seed", "status", "steps", "eval_every"]
+    frame = frame.merge(trials[keys], on="trial_id", how="left")
+    frame = frame.rename(columns={RETURN: "return", "eval/return_std": "return_std"})
+    if "return_std" not in frame:
+        frame["return_std"] = math.nan
+    frame["step"] = frame["step"].astype(int)
+    is_last = frame["step"] == frame.groupby("trial_id")["step"].transform("max")
+    budget = frame["steps"].fillna(frame.groupby("trial_id")["step"].transform("max")).astype(int)
+    eval_every = frame["eval_every"].fillna(PAPER_EVAL_EVERY).astype(int)
+    frame["x"] = [grid_step(s, e, b, last and status == FINISHED) for s, e, b, last, status in
+                  zip(frame["step"], eval_every, budget, is_last, frame["status"])]
+    columns = ["trial_id", "method", "label", "algo", "variant", "task", "demos", "seed", "step", "x",
+               "return", "return_std"]
+    return frame[columns].sort_values(["trial_id", "step"], ignore_index=True)

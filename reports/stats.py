@@ -1,0 +1,166 @@
+"""Aggregate statistics across tasks, the rliable way (Agarwal et al., NeurIPS 2021, "Deep RL at
+the Edge of the Statistical Precipice"), on numpy and scipy.
+
+The ``rliable`` package (1.2.0) installs beside numpy 2, but its ``arch`` 7.2 dependency fails
+to import with pandas 3, and it brings arch, statsmodels, seaborn and absl-py for what is some
+sixty lines here. The definitions follow its ``metrics.aggregate_iqm``, ``aggregate_mean`` and
+``probability_of_improvement`` (whose point estimates these equal) and
+``library.get_interval_estimates`` (percentile intervals of a stratified bootstrap).
+
+Scores are normalised by the task's basic reward, one score per run (trial). A *stratum* is one
+task × demo set; the stratified bootstrap resamples runs with replacement within each stratum
+independently, so every resample keeps each stratum's number of runs.
+
+- IQM: the mean of the middle 50% of all runs' scores pooled over strata
+  (``scipy.stats.trim_mean(·, 0.25)``).
+- Mean: the mean over strata of each stratum's mean score.
+- P(X > Y): per stratum, the probability that a random run of X scores above a random run of Y
+  (ties count one half: the Mann-Whitney U statistic over n·m), averaged over the strata both
+  methods have.
+- 95% CI: the 2.5th and 97.5th percentiles of the statistic over ``REPS`` bootstrap resamples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.stats import trim_mean
+
+from harness.envs import TASKS
+from reports.load import DEFAULT_VARIANT, FINISHED, SweepResults, method_sort_key
+
+REPS = 2000
+LEVEL = 0.95
+SEED = 0
+REFERENCE = "asilfd"
+"""the method whose improvement over every other method is estimated"""
+
+Strata = Sequence[np.ndarray]  # one 1-D array of run scores per stratum
+
+
+def iqm_of(resampled: Sequence[np.ndarray]) -> np.ndarray:
+    """IQM of each resample; ``resampled[k]`` has shape (reps, runs in stratum k)."""
+    return trim_mean(np.concatenate(resampled, axis=1), proportiontocut=0.25, axis=1)
+
+
+def mean_of(resampled: Sequence[np.ndarray]) -> np.ndarray:
+    return np.mean([r.mean(axis=1) for r in resampled], axis=0)
+
+
+AGGREGATES: dict[str, Callable[[Sequence[np.ndarray]], np.ndarray]] = {"IQM": iqm_of, "Mean": mean_of}
+
+
+def _percentile_ci(samples: np.ndarray, level: float) -> tuple[float, float]:
+    tail = 100 * (1 - level) / 2
+    lo, hi = np.percentile(samples, [tail, 100 - tail])
+    return float(lo), float(hi)
+
+
+def _resample(strata: Strata, reps: int, rng: np.random.Generator) -> list[np.ndarray]:
+    return [s[rng.integers(0, len(s), size=(reps, len(s)))] for s in strata]
+
+
+def interval_estimate(strata: Strata, statistic: Callable[[Sequence[np.ndarray]], np.ndarray],
+                      reps: int = REPS, level: float = LEVEL, seed: int = SEED) -> tuple[float, float, float]:
+    """(point estimate, CI low, CI high) of ``statistic`` under a stratified bootstrap."""
+    strata = [np.asarray(s, dtype=float) for s in strata if len(s)]
+    if not strata:
+        return (np.nan, np.nan, np.nan)
+    point = float(statistic([s[None, :] for s in strata])[0])
+    boot = statistic(_resample(strata, reps, np.random.default_rng(seed)))
+    return (point, *_percentile_ci(boot, level))
+
+
+def _p_greater(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x (reps, n), y (reps, m) → per resample P(X > Y) + P(X = Y)/2."""
+    diff = x[:, :, None] - y[:, None, :]
+    return ((diff > 0) + 0.5 * (diff == 0)).mean(axis=(1, 2))
+
+
+def probability_of_improvement(x: Strata, y: Strata, reps: int = REPS, level: float = LEVEL,
+                               seed: int = SEED) -> tuple[float, float, float]:
+    """P(X > Y) averaged over paired strata (``x[k]`` and ``y[k]`` are the same task), with its CI."""
+    pairs = [(np.asarray(a, float), np.asarray(b, float)) for a, b in zip(x, y) if len(a) and len(b)]
+    if not pairs:
+        return (np.nan, np.nan, np.nan)
+    point = float(np.mean([_p_greater(a[None], b[None])[0] for a, b in pairs]))
+    rng = np.random.default_rng(seed)
+    boot = np.mean([_p_greater(*_resample([a, b], reps, rng)) for a, b in pairs], axis=0)
+    return (point, *_percentile_ci(boot, level))
+
+
+# ---------------------------------------------------------------------- from a sweep
+SCORES = {"final": "normalised return at the last evaluation",
+          "average": "normalised return averaged over all evaluations (area under the curve / budget)"}
+
+
+def run_scores(results: SweepResults) -> pd.DataFrame:
+    """One row per finished trial: method, label, task, demos, seed, final, average (÷ basic reward)."""
+    done = results.trials[results.trials["status"] == FINISHED]
+    evals = results.evals[results.evals["trial_id"].isin(done["trial_id"])]
+    rows = []
+    for trial_id, run in evals.groupby("trial_id"):
+        run = run.drop_duplicates("x", keep="last").sort_values("x")
+        basic = TASKS[run["task"].iloc[0]].basic_reward
+        first = run.iloc[0]
+        rows.append({"trial_id": trial_id, "method": first["method"], "label": first["label"],
+                     "algo": first["algo"], "variant": first["variant"], "task": first["task"],
+                     "demos": first["demos"], "seed": first["seed"],
+                     "final": run["return"].iloc[-1] / basic, "average": run["return"].mean() / basic})
+    return pd.DataFrame(rows, columns=["trial_id", "method", "label", "algo", "variant", "task", "demos", "seed",
+                                       "final", "average"])
+
+
+def _strata(scores: pd.DataFrame, method: str, score: str, keys: list[tuple[str, str]]) -> list[np.ndarray]:
+    mine = scores[scores["method"] == method]
+    return [mine.loc[(mine["task"] == t) & (mine["demos"] == d), score].to_numpy() for t, d in keys]
+
+
+def _methods(scores: pd.DataFrame) -> list[tuple[str, str]]:
+    firsts = scores.drop_duplicates("method")
+    order = sorted(zip(firsts["algo"], firsts["variant"], firsts["method"], firsts["label"]),
+                   key=lambda t: method_sort_key(t[0], t[1]))
+    return [(m, label) for _, _, m, label in order]
+
+
+def aggregate_table(scores: pd.DataFrame, reps: int = REPS) -> pd.DataFrame:
+    """method × score × statistic → estimate and 95% CI over that method's strata."""
+    rows = []
+    for method, label in _methods(scores):
+        mine = scores[scores["method"] == method]
+        keys = sorted(set(zip(mine["task"], mine["demos"])))
+        for score in SCORES:
+            strata = _strata(scores, method, score, keys)
+            for name, statistic in AGGREGATES.items():
+                point, lo, hi = interval_estimate(strata, statistic, reps=reps)
+                rows.append({"method": method, "label": label, "score": score, "statistic": name,
+                             "estimate": point, "ci_low": lo, "ci_high": hi,
+                             "runs": int(sum(map(len, strata))), "strata": len(keys)})
+    return pd.DataFrame(rows, columns=["method", "label", "score", "statistic", "estimate", "ci_low", "ci_high",
+                                       "runs", "strata"])
+
+
+def improvement_table(scores: pd.DataFrame, reps: int = REPS) -> pd.DataFrame:
+    """P(A-SILfD > other) for every other method, over the strata both have."""
+    columns = ["reference", "other", "score", "probability", "ci_low", "ci_high", "strata"]
+    reference = scores[(scores["algo"] == REFERENCE) & (scores["variant"] == DEFAULT_VARIANT)]
+    if reference.empty:
+        return pd.DataFrame(columns=columns)
+    ref_method, ref_label = reference["method"].iloc[0], reference["label"].iloc[0]
+    ref_keys = set(zip(reference["task"], reference["demos"]))
+    rows = []
+    for method, label in _methods(scores):
+        if method == ref_method:
+            continue
+        mine = scores[scores["method"] == method]
+        keys = sorted(ref_keys & set(zip(mine["task"], mine["demos"])))
+        if not keys:
+            continue
+        for score in SCORES:
+            p, lo, hi = probability_of_improvement(_strata(scores, ref_method, score, keys),
+                                                   _strata(scores, method, score, keys), reps=reps)
+            rows.append({"reference": ref_label, "other": label, "score": score, "probability": p,
+                         "ci_low": lo, "ci_high": hi, "strata": len(keys)})
+    return pd.DataFrame(rows, columns=columns)
