@@ -19,6 +19,8 @@ from harness.envs import HarnessError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
     "algos": ("harness.cli", "list the algorithms with a one-line description"),
+    "sweep": ("harness.sweep", "run a named grid of trials on Ray Tune (resume with --resume)"),
+    "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
     "report": ("harness.report", "build the PDF report of a sweep"),
     "demos": ("harness.demos_cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
@@ -77,6 +79,10 @@ def main_run(args: argparse.Namespace) -> int:
             cli_values["fetch_demos"] = False
         run = build(RunConfig, {**file_values, **cli_values}, where=str(args.config or "options"))
         overrides = {**overrides, **parse_overrides(args.set)}
+        if "lambda" in overrides:  # `--set lambda=tuned`: the λ schedule of `harness tune lambda`
+            from harness.tune import resolve_lambda
+
+            overrides = resolve_lambda(overrides, run.task, run.steps)
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         demos_tag = Path(run.demos).stem if run.demos.endswith(".npz") else run.demos
         demos_tag = demos_tag.replace(":", "-").replace("/", "-")  # minari:ns/name-v0

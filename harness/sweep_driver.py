@@ -1,0 +1,364 @@
+"""Running a sweep on Ray Tune: the sweep directory, resume, tracking and the summary.
+
+``run_sweep(name, options)`` is ``harness sweep``. It writes (docs/results.md)::
+
+    <storage>/<sweep>/sweep.json           what ran, on what, for how long, and each trial's status
+    <storage>/<sweep>/trials/<trial id>/   a run directory per trial, plus trial.json
+    <storage>/<sweep>/mlflow.db            MLflow's store (with mlartifacts/ for its artifacts)
+    <storage>/<sweep>/ray/launch-<time>/   Ray Tune's own experiment state, one per launch
+
+Resume works from the run directories, not from Tune's pickled experiment state: a launch
+with ``--resume`` reads ``sweep.json``, skips every trial whose ``status.json`` says finished,
+and starts a fresh Tune experiment over the others, each of which resumes its own run
+directory from its last checkpoint. That survives a killed driver, a rebooted machine, a
+changed cluster or Ray version, and never unpickles anything. Within a launch, a crashing
+trial is retried by ``FailureConfig(max_failures)`` and likewise resumes its run directory; one
+that keeps failing is reported with its error while the others finish.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import json
+import logging
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlparse
+
+from harness.envs import HarnessError, get_task
+from harness.sweep import SweepError, Trial, effective_budget, expand, load_sweep, select
+from harness.sweep_trial import is_finished, run_trial, trial_dir
+from harness.trainer import atomic_write_bytes, read_status
+
+SWEEP_FILE = "sweep.json"
+RAY_DIR = "ray"
+OBJECT_STORE_BYTES = 200 * 1024**2  # trials pass no data through Ray's object store
+PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "ray", "mlflow", "optuna")
+
+
+@dataclass
+class SweepOptions:
+    budget: str | None = None
+    """budget name (default: the stored one on --resume, else the sweep file's)"""
+    steps: int | None = None
+    """steps per trial instead of the budget's (on --resume: extends every trial)"""
+    only: dict[str, set[str]] = field(default_factory=dict)
+    """subset filter (``sweep.parse_only``)"""
+    address: str | None = None
+    """Ray cluster address; None starts Ray in this process (unless it is already running)"""
+    max_concurrent: int | None = None
+    storage: str = "results"
+    resume: bool = False
+    demos_dir: str | None = None
+    fetch: bool = True
+    """download missing demo sets of the paper before launching"""
+    max_failures: int = 2
+    tracking: bool = True
+    refresh: float = 10.0
+    """seconds between progress tables"""
+    test_failures: dict[str, list[str]] = field(default_factory=dict)
+    """test-only: ``{"test_fail_once": [trial ids], "test_fail_always": [...]}`` (sweep_trial.py)"""
+
+
+@dataclass
+class SweepOutcome:
+    sweep_dir: Path
+    finished: list[str]
+    failed: dict[str, str]
+    unfinished: list[str]
+
+    @property
+    def exit_code(self) -> int:
+        return 1 if self.failed else 130 if self.unfinished else 0
+
+
+# ---------------------------------------------------------------------- where things go
+def storage_root(storage: str) -> Path:
+    """A path, or a ``file://`` URI. Trials write plain run directories, so other URIs (s3://,
+    gs://) need a filesystem mount that every node sees (NFS, EFS, a FUSE-mounted bucket)."""
+    if "://" in storage:
+        uri = urlparse(storage)
+        if uri.scheme != "file":
+            raise HarnessError(
+                f"--storage {storage}: {uri.scheme}:// storage is not supported: trials write plain run "
+                "directories, so storage must be a filesystem every Ray node mounts (a local path on one "
+                "machine; NFS, EFS or a FUSE-mounted bucket on a cluster). Point MLflow at a tracking "
+                "server with $MLFLOW_TRACKING_URI."
+            )
+        return Path(uri.path).resolve()
+    return Path(storage).expanduser().resolve()
+
+
+def git_commit() -> str | None:
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                                text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{commit}-dirty" if dirty else commit
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        with contextlib.suppress(importlib.metadata.PackageNotFoundError):
+            out[name] = importlib.metadata.version(name)
+    return out
+
+
+def hardware() -> dict[str, Any]:
+    info: dict[str, Any] = {"platform": platform.platform(), "machine": platform.machine(),
+                            "driver_cpus": os.cpu_count()}
+    try:
+        import ray
+
+        if ray.is_initialized():
+            resources = ray.cluster_resources()
+            info.update(ray_cpus=resources.get("CPU"), ray_gpus=resources.get("GPU", 0),
+                        ray_nodes=len([n for n in ray.nodes() if n.get("Alive")]))
+    except Exception:  # noqa: BLE001 - hardware notes are best effort
+        pass
+    return info
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _trial_name(trial: Any) -> str:
+    return trial.config["trial"]["trial_id"]
+
+
+# ---------------------------------------------------------------------- the launch
+def plan(name: str, options: SweepOptions) -> tuple[Any, Path, dict[str, Any], list[Trial]]:
+    """The sweep, its directory, its (new or stored) ``sweep.json`` state and the selected trials."""
+    sweep = load_sweep(name)
+    sweep_dir = storage_root(options.storage) / sweep.name
+    state_path = sweep_dir / SWEEP_FILE
+    state: dict[str, Any] = {}
+    if options.resume:
+        if not state_path.exists():
+            raise SweepError(f"nothing to resume: {state_path} does not exist (start the sweep without --resume)")
+        state = json.loads(state_path.read_text())
+        if options.budget and options.budget != state["budget"]:
+            raise SweepError(f"{sweep_dir} ran with --budget {state['budget']}; resume it with that budget "
+                             f"or start a new sweep in another --storage")
+    elif state_path.exists():
+        raise SweepError(f"{sweep_dir} already holds sweep {sweep.name}: continue it with --resume, "
+                         "or choose another --storage")
+    budget_name = state.get("budget") or options.budget or sweep.budget
+    steps = options.steps or state.get("steps_override")
+    demos_dir = options.demos_dir or state.get("demos_dir")
+    demos_dir = str(Path(demos_dir).expanduser().resolve()) if demos_dir else None
+    only = options.only or {k: set(v) for k, v in state.get("only", {}).items()}
+    trials = select(expand(sweep, budget_name, steps, demos_dir), only)
+    if not trials:
+        raise SweepError(f"--only selects no trial of sweep {sweep.name}")
+    stored = {t["trial_id"]: t for t in state.get("trials", [])}
+    budget = effective_budget(sweep, budget_name, steps)
+    # A trial started earlier keeps the settings it started with (only its budget may grow).
+    trials = [replace(t := Trial.from_dict(stored[x.trial_id]), run=replace(t.run, steps=budget.steps))
+              if x.trial_id in stored else x for x in trials]
+    if not state:
+        state = {"name": sweep.name, "description": sweep.description, "source": sweep.source,
+                 "created": _now(), "trials": []}
+    state.update(
+        budget=budget_name, reduced=budget.reduced(), budget_note=budget.note,
+        budget_summary=budget.describe(), steps=budget.steps,
+        steps_override=steps, budget_config={"eval_every": budget.eval_every, "eval_episodes": budget.eval_episodes,
+                                             "checkpoint_every": budget.checkpoint_every, "scale": budget.scale,
+                                             "cap": budget.cap},
+        demos_dir=demos_dir, only={k: sorted(v) for k, v in only.items()},
+        resources={"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu},
+    )
+    return sweep, sweep_dir, state, trials
+
+
+def _write_state(sweep_dir: Path, state: dict[str, Any]) -> None:
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(sweep_dir / SWEEP_FILE, json.dumps(state, indent=1, default=str).encode())
+
+
+def _merge_trials(state: dict[str, Any], trials: list[Trial], statuses: dict[str, dict[str, Any]]) -> None:
+    by_id = {t["trial_id"]: t for t in state["trials"]}
+    for trial in trials:
+        entry = by_id.setdefault(trial.trial_id, {})
+        entry.update(trial.meta(state["name"], state["budget"]))
+        entry["run"] = trial.to_dict()["run"]
+        entry.update(statuses.get(trial.trial_id, {}))
+    state["trials"] = list(by_id.values())
+
+
+def prepare_demos(trials: list[Trial], options: SweepOptions) -> None:
+    """Every demo set the trials need is present (fetched if allowed) and loads cleanly."""
+    try:
+        from harness.demo_store import ensure_demos
+    except ImportError:  # the demo store is optional: plain loading still checks the files
+        ensure_demos = None
+    from harness.demos import load_demos
+
+    for task, demos, demos_dir in sorted({(t.task, t.demos, t.run.demos_dir) for t in trials if t.demos != "none"},
+                                         key=str):
+        directory = Path(demos_dir) if demos_dir else None
+        if ensure_demos is not None:
+            ensure_demos(demos, get_task(task), directory, fetch=options.fetch)
+        else:
+            load_demos(demos, get_task(task), directory)
+
+
+def start_ray(options: SweepOptions, trial_cpus: int) -> bool:
+    """Connect to ``--address``, or start Ray here. False when Ray was already running (tests)."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    quiet = {"logging_level": logging.WARNING, "log_to_driver": True}
+    address = options.address or os.environ.get("RAY_ADDRESS")  # set by `ray job submit`
+    if address:
+        ray.init(address=address, **quiet)
+    else:  # "local": a new Ray for this process, never another user's cluster on the machine
+        if trial_cpus > (os.cpu_count() or 1):
+            raise SweepError(f"a trial needs {trial_cpus} CPUs (resources.cpu) but this machine has "
+                             f"{os.cpu_count()}; lower it, or run on a cluster with --address")
+        ray.init(address="local", num_cpus=os.cpu_count(), include_dashboard=False,
+                 object_store_memory=OBJECT_STORE_BYTES, **quiet)
+    return True
+
+
+def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
+    sweep, sweep_dir, state, trials = plan(name, options)
+    finished_before = [t for t in trials if is_finished(trial_dir(sweep_dir, t.trial_id), t.run.steps)]
+    pending = [t for t in trials if t not in finished_before]
+    print(f"sweep {sweep.name}: {len(trials)} trials, budget {state['budget']}", file=sys.stderr)
+    if state["reduced"]:
+        print(f"  REDUCED BUDGET, not the paper's: {state['budget_summary']}", file=sys.stderr)
+        if state["budget_note"]:
+            print(f"  ({state['budget_note']})", file=sys.stderr)
+    print(f"  results: {sweep_dir}", file=sys.stderr)
+    if finished_before:
+        print(f"  {len(finished_before)} trials finished earlier and are not rerun", file=sys.stderr)
+    state.setdefault("git_commit", git_commit())
+    state["packages"] = package_versions()
+    _merge_trials(state, trials, {**{t.trial_id: {"status": "pending", "error": None} for t in pending},
+                                  **{t.trial_id: {"status": "finished", "error": None} for t in finished_before}})
+    state["status"] = "running"
+    _write_state(sweep_dir, state)
+    if not pending:
+        print(f"sweep {sweep.name}: all {len(trials)} trials are finished", file=sys.stderr)
+        return SweepOutcome(sweep_dir, [t.trial_id for t in trials], {}, [])
+    prepare_demos(pending, options)
+
+    tracking = None
+    if options.tracking:
+        from harness.tracking import start_sweep_run, ui_command
+
+        tags = {"sweep": sweep.name, "budget": state["budget"], "reduced": str(state["reduced"]),
+                "git_commit": state.get("git_commit") or ""}
+        tracking = start_sweep_run(sweep_dir, sweep.name, tags, state.get("mlflow"))
+        state["mlflow"] = tracking
+        _write_state(sweep_dir, state)
+        print(f"  MLflow: {ui_command(tracking['uri'])}", file=sys.stderr)
+
+    started_here = start_ray(options, sweep.resources.cpu)
+    state["hardware"] = hardware()
+    launch = {"started": _now(), "trials": len(pending)}
+    t0 = time.time()
+    try:
+        grid = _fit(sweep, sweep_dir, state, pending, len(finished_before), tracking, options)
+    finally:
+        if started_here:
+            import ray
+
+            ray.shutdown()
+    launch.update(ended=_now(), wall_time=round(time.time() - t0, 1))
+
+    # What happened, read back from the run directories (the source of truth).
+    errors = {}
+    for result in grid:
+        if result.error is not None:
+            message = str(result.error).strip().splitlines()
+            errors[result.config["trial"]["trial_id"]] = message[-1] if message else repr(result.error)
+    statuses: dict[str, dict[str, Any]] = {}
+    finished, failed, unfinished = [t.trial_id for t in finished_before], {}, []
+    for t in pending:
+        run_dir = trial_dir(sweep_dir, t.trial_id)
+        if is_finished(run_dir, t.run.steps):
+            finished.append(t.trial_id)
+            statuses[t.trial_id] = {"status": "finished", "error": None}
+        elif t.trial_id in errors:
+            failed[t.trial_id] = errors[t.trial_id]
+            statuses[t.trial_id] = {"status": "failed", "error": errors[t.trial_id]}
+        else:
+            unfinished.append(t.trial_id)
+            statuses[t.trial_id] = {"status": "unfinished", "step": read_status(run_dir)["step"]}
+    _merge_trials(state, trials, statuses)
+    launch.update(finished=len(finished) - len(finished_before), failed=len(failed), unfinished=len(unfinished))
+    state.setdefault("launches", []).append(launch)
+    state["wall_time"] = round(sum(x["wall_time"] for x in state["launches"]), 1)
+    all_done = all(e.get("status") == "finished" for e in state["trials"])
+    state["status"] = "finished" if all_done else "failed" if failed else "unfinished"
+    _write_state(sweep_dir, state)
+    if tracking is not None:
+        from harness.tracking import end_sweep_run
+
+        end_sweep_run(tracking, "FINISHED" if all_done else "FAILED" if failed else "KILLED")
+
+    print(f"sweep {sweep.name}: {len(finished)}/{len(trials)} finished, {len(failed)} failed, "
+          f"{len(unfinished)} unfinished ({launch['wall_time']:.0f} s)", file=sys.stderr)
+    for tid, error in failed.items():
+        print(f"  FAILED {tid}: {error}", file=sys.stderr)
+    if failed or unfinished:
+        print(f"  continue with: harness sweep {name} --resume --storage {options.storage}", file=sys.stderr)
+    return SweepOutcome(sweep_dir, finished, failed, unfinished)
+
+
+def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial], done_before: int,
+         tracking: dict[str, str] | None, options: SweepOptions) -> Any:
+    import ray
+    from ray import tune
+
+    from harness.progress import ProgressView
+
+    cpus = ray.cluster_resources().get("CPU", 0)
+    if sweep.resources.cpu > cpus:  # an autoscaling cluster may still grow: say so, let Ray wait
+        print(f"  warning: a trial needs {sweep.resources.cpu} CPUs (resources.cpu) but the Ray cluster has "
+              f"{cpus:g} now; trials stay pending until a node has that many", file=sys.stderr)
+    settings = {"sweep": sweep.name, "sweep_dir": str(sweep_dir), "budget": state["budget"],
+                "reduced": state["reduced"], "git_commit": state.get("git_commit"), "tracking": tracking,
+                **{k: list(v) for k, v in options.test_failures.items()}}
+    title = f"sweep {sweep.name} · budget {state['budget']}{' (REDUCED)' if state['reduced'] else ''}"
+    view = ProgressView(
+        title,
+        {t.trial_id: (t.run.steps, int(read_status(trial_dir(sweep_dir, t.trial_id))["step"])) for t in pending},
+        already_done=done_before, refresh=options.refresh,
+    )
+    logging.getLogger("ray.tune").setLevel(logging.ERROR)
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # with verbose=0: Tune prints nothing; ProgressView does
+    trainable = tune.with_resources(run_trial, {"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu})
+    tuner = tune.Tuner(
+        trainable,
+        param_space={"trial": tune.grid_search([t.to_dict() for t in pending]), "settings": settings},
+        tune_config=tune.TuneConfig(max_concurrent_trials=options.max_concurrent,
+                                    trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
+        run_config=tune.RunConfig(
+            name=f"launch-{datetime.now().strftime('%Y%m%d-%H%M%S')}",
+            storage_path=str(sweep_dir / RAY_DIR),
+            failure_config=tune.FailureConfig(max_failures=options.max_failures),
+            checkpoint_config=tune.CheckpointConfig(num_to_keep=1),
+            callbacks=[view],
+            verbose=0,
+        ),
+    )
+    return tuner.fit()
+

@@ -1,0 +1,110 @@
+"""One sweep trial, as Ray Tune runs it in a worker process.
+
+The trial's run directory ``<sweep dir>/trials/<trial id>/`` is the source of truth: the
+trainer creates it on the first attempt and *resumes* it on every later one (a retry after a
+crash, a ``--resume`` of the sweep, a trial moved to another node of a shared filesystem), so
+a trial continues from its last checkpoint instead of starting over. Each evaluation row goes
+to Tune (progress) and to MLflow (``tracking.TrialTracker``, which skips rows it already has);
+each checkpoint is reported to Tune as a small checkpoint naming the run directory and step,
+which lets ``FailureConfig`` retry the trial (the run directory holds the real state).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import tempfile
+import traceback
+from pathlib import Path
+from typing import Any
+
+from harness.sweep import Trial
+from harness.trainer import CONFIG_FILE, Trainer, atomic_write_bytes, read_status
+
+TRIAL_FILE = "trial.json"
+TUNE_CHECKPOINT_FILE = "run_checkpoint.json"
+PROGRESS_KEYS = ("step", "episodes", "eval/return_mean", "eval/return_std", "charts/sps")
+
+
+class InjectedFailure(RuntimeError):
+    """Raised by the test-only failure hook."""
+
+
+def trial_dir(sweep_dir: Path | str, trial_id: str) -> Path:
+    return Path(sweep_dir) / "trials" / trial_id
+
+
+def is_finished(run_dir: Path, steps: int) -> bool:
+    status = read_status(run_dir)
+    return status["status"] == "finished" and int(status["step"]) >= steps
+
+
+def run_trial(config: dict[str, Any]) -> None:
+    """Ray Tune's function trainable: ``config = {"trial": Trial.to_dict(), "settings": {...}}``."""
+    from ray import tune
+
+    for noisy in ("ray.train", "ray.tune"):  # "Checkpoint successfully created" at every checkpoint
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    trial = Trial.from_dict(config["trial"])
+    settings = config["settings"]
+    run_dir = trial_dir(settings["sweep_dir"], trial.trial_id)
+    last: dict[str, Any] = {"step": 0}
+    tracker = None
+
+    def on_evaluation(row: dict[str, Any]) -> None:
+        last.update({k: row[k] for k in PROGRESS_KEYS if k in row})
+        if tracker is not None:
+            tracker.log_row(row)
+        tune.report({**row, "trial_id": trial.trial_id})
+        _test_failure_hook(settings, trial.trial_id, run_dir, trainer.evaluations)
+
+    def on_checkpoint(path: Path, step: int) -> None:
+        with tempfile.TemporaryDirectory() as d:
+            Path(d, TUNE_CHECKPOINT_FILE).write_text(json.dumps({"run_dir": str(run_dir), "step": step}))
+            tune.report({**last, "step": step, "trial_id": trial.trial_id},
+                        checkpoint=tune.Checkpoint.from_directory(d))
+
+    callbacks = {"progress": False, "on_evaluation": on_evaluation, "on_checkpoint": on_checkpoint}
+    if (run_dir / CONFIG_FILE).exists():
+        trainer = Trainer.resume(run_dir, steps=trial.run.steps, **callbacks)
+    else:
+        if run_dir.exists():  # died before its config was written: nothing in it to keep
+            shutil.rmtree(run_dir)
+        trainer = Trainer.create(trial.run, trial.overrides, run_dir, **callbacks)
+    meta = trial.meta(settings["sweep"], settings["budget"])
+    atomic_write_bytes(run_dir / TRIAL_FILE, json.dumps(meta, indent=1).encode())
+    if settings.get("tracking"):
+        from harness.tracking import TrialTracker
+
+        tags = {k: str(v) for k, v in meta.items() if k not in ("overrides", "steps")}
+        tags.update(git_commit=settings.get("git_commit") or "", reduced=str(settings.get("reduced")))
+        tracker = TrialTracker(settings["tracking"], run_dir, tags)
+    try:
+        trainer.train()
+    except BaseException as e:
+        if tracker is not None:
+            tracker.fail("".join(traceback.format_exception_only(type(e), e)).strip())
+        raise
+    if tracker is not None:
+        tracker.finish()
+
+
+# ---------------------------------------------------------------------- test-only hook
+TEST_FAIL_ONCE = "test_fail_once"
+TEST_FAIL_ALWAYS = "test_fail_always"
+FAILED_ONCE_MARKER = ".test_failed_once"
+
+
+def _test_failure_hook(settings: dict[str, Any], trial_id: str, run_dir: Path, evaluations: int) -> None:
+    """For tests/test_sweep.py only (settings come from ``SweepOptions.test_failures``, never
+    from a sweep file or the command line): a trial listed under ``test_fail_once`` crashes at
+    its second evaluation on its first attempt only; one under ``test_fail_always`` crashes at
+    its first evaluation on every attempt."""
+    if trial_id in settings.get(TEST_FAIL_ALWAYS, ()) and evaluations >= 1:
+        raise InjectedFailure(f"injected failure of {trial_id} (test_fail_always)")
+    if trial_id in settings.get(TEST_FAIL_ONCE, ()) and evaluations >= 2:
+        marker = run_dir / FAILED_ONCE_MARKER
+        if not marker.exists():
+            marker.touch()
+            raise InjectedFailure(f"injected failure of {trial_id} (test_fail_once)")

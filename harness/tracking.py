@@ -1,0 +1,182 @@
+"""MLflow tracking of sweeps: one parent run per sweep, one nested run per trial.
+
+Layout in the tracking store (default: SQLite at ``<sweep dir>/mlflow.db``, artifacts in
+``<sweep dir>/mlartifacts/``; ``$MLFLOW_TRACKING_URI`` points it at a tracking server instead):
+
+- experiment: the sweep's name;
+- parent run ``<sweep name>``: tags ``sweep``, ``budget``, ``reduced``, ``git_commit``;
+- a nested run per trial, named by its trial id: params = the flattened ``config.yaml``
+  (``run.steps``, ``params.ratio``, ...); one metric step per evaluation row of ``metrics.csv``
+  (the same keys: ``eval/return_mean``, ``losses/critic``, ...; the step is the environment step);
+  tags ``sweep``, ``trial_id``, ``algo``, ``task``, ``demos``, ``seed``, ``variant``, ``budget``,
+  ``git_commit``; artifacts ``config.yaml`` and the final ``actor.pt``.
+
+A trial keeps its run id in ``<trial dir>/mlflow_run.json``. A retried or resumed trial reopens
+that run (or, if it died before writing the file, finds it by its tags), and since the trainer
+replays from its checkpoint, rows already in MLflow come again: ``log_row`` skips every step at
+or below the last one MLflow holds, so no run and no metric step is ever logged twice.
+
+MLflow is imported only inside these functions: ``harness run`` and the sweep's schema never
+pay for it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from harness.trainer import ACTOR_FILE, CONFIG_FILE, atomic_write_bytes
+
+RUN_FILE = "mlflow_run.json"
+DB_FILE = "mlflow.db"
+ARTIFACTS_DIR = "mlartifacts"
+PROGRESS_KEY = "eval/return_mean"  # logged in every row: its history says which steps MLflow has
+T = TypeVar("T")
+
+
+def tracking_uri(sweep_dir: Path) -> str:
+    """``$MLFLOW_TRACKING_URI``, else SQLite in the sweep directory."""
+    return os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{(Path(sweep_dir) / DB_FILE).resolve()}"
+
+
+def ui_command(uri: str) -> str:
+    return f"mlflow ui --backend-store-uri {uri}" if uri.startswith("sqlite:") else f"open {uri}"
+
+
+def _retry(call: Callable[[], T], attempts: int = 8) -> T:
+    """SQLite allows one writer at a time: trials that log at the same moment wait and retry."""
+    for attempt in range(attempts):
+        try:
+            return call()
+        except Exception as e:  # noqa: BLE001 - MlflowException wraps the sqlite error
+            if "locked" not in str(e).lower() or attempt == attempts - 1:
+                raise
+            time.sleep(0.2 * 2**attempt)
+    raise AssertionError("unreachable")
+
+
+def _client(uri: str):
+    from mlflow.tracking import MlflowClient
+
+    logging.getLogger("mlflow").setLevel(logging.WARNING)  # not "Creating initial MLflow database tables"
+    return MlflowClient(tracking_uri=uri)
+
+
+# ---------------------------------------------------------------------- the sweep (driver side)
+def start_sweep_run(sweep_dir: Path, name: str, tags: dict[str, str],
+                    previous: dict[str, str] | None) -> dict[str, str]:
+    """The sweep's experiment and parent run (reopened when ``previous`` names one that exists).
+    Returns what trials need: ``uri``, ``experiment_id``, ``parent_run_id``."""
+    uri = tracking_uri(sweep_dir)
+    client = _client(uri)
+    if previous and previous.get("uri") == uri:
+        try:
+            client.update_run(previous["parent_run_id"], status="RUNNING")
+            return dict(previous)
+        except Exception:  # noqa: BLE001 - the store was replaced: start a new parent
+            pass
+    experiment = client.get_experiment_by_name(name)
+    if experiment is not None:
+        experiment_id = experiment.experiment_id
+    elif uri.startswith("sqlite:"):
+        artifacts = (Path(sweep_dir) / ARTIFACTS_DIR).resolve().as_uri()
+        experiment_id = client.create_experiment(name, artifact_location=artifacts)
+    else:
+        experiment_id = client.create_experiment(name)
+    parent = client.create_run(experiment_id, run_name=name, tags={**tags, "mlflow.runName": name})
+    return {"uri": uri, "experiment_id": experiment_id, "parent_run_id": parent.info.run_id}
+
+
+def end_sweep_run(info: dict[str, str], status: str) -> None:
+    """``status``: FINISHED (every trial finished), FAILED (some failed) or KILLED (interrupted)."""
+    _retry(lambda: _client(info["uri"]).set_terminated(info["parent_run_id"], status))
+
+
+# ---------------------------------------------------------------------- one trial (worker side)
+def flatten(config: dict[str, Any], prefix: str = "") -> dict[str, str]:
+    out: dict[str, str] = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = json.dumps(value) if isinstance(value, (list, tuple)) else str(value)
+    return out
+
+
+class TrialTracker:
+    """The MLflow run of one trial, created once and continued by every retry and resume."""
+
+    def __init__(self, info: dict[str, str], run_dir: Path, tags: dict[str, str]):
+        from mlflow.entities import Param
+
+        self.client = _client(info["uri"])
+        self.run_dir = Path(run_dir)
+        self.run_id = self._existing_run(info, tags["trial_id"])
+        if self.run_id is None:
+            all_tags = {**tags, "mlflow.parentRunId": info["parent_run_id"], "mlflow.runName": tags["trial_id"]}
+            if tags.get("git_commit"):
+                all_tags["mlflow.source.git.commit"] = tags["git_commit"]
+            run = _retry(lambda: self.client.create_run(info["experiment_id"], run_name=tags["trial_id"],
+                                                        tags=all_tags))
+            self.run_id = run.info.run_id
+            from harness.config import read_yaml
+
+            params = [Param(k, v[:6000]) for k, v in flatten(read_yaml(self.run_dir / CONFIG_FILE)).items()]
+            for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
+                _retry(lambda chunk=params[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))
+            atomic_write_bytes(self.run_dir / RUN_FILE, json.dumps(
+                {"run_id": self.run_id, "uri": info["uri"], "experiment_id": info["experiment_id"]}).encode())
+        else:
+            _retry(lambda: self.client.update_run(self.run_id, status="RUNNING"))
+        history = _retry(lambda: self.client.get_metric_history(self.run_id, PROGRESS_KEY))
+        self.last_step = max((m.step for m in history), default=-1)
+        """the last environment step MLflow holds a row for: replayed rows up to it are skipped"""
+
+    def _existing_run(self, info: dict[str, str], trial_id: str) -> str | None:
+        path = self.run_dir / RUN_FILE
+        if path.exists():
+            stored = json.loads(path.read_text())
+            if stored.get("uri") == info["uri"]:
+                return stored["run_id"]
+        # Died between creating the run and writing the file: find the run by its tags.
+        runs = _retry(lambda: self.client.search_runs(
+            [info["experiment_id"]],
+            filter_string=f"tags.trial_id = '{trial_id}' and tags.`mlflow.parentRunId` = '{info['parent_run_id']}'",
+        ))
+        return runs[0].info.run_id if runs else None
+
+    def log_row(self, row: dict[str, Any]) -> bool:
+        """One evaluation row as one metric step; False when MLflow already has it (a replay)."""
+        from mlflow.entities import Metric
+
+        step = int(row["step"])
+        if step <= self.last_step:
+            return False
+        stamp = int(time.time() * 1000)
+        metrics = [Metric(k, float(v), stamp, step) for k, v in row.items()
+                   if k != "step" and isinstance(v, (int, float)) and not isinstance(v, bool)]
+        metrics = [m for m in metrics if not math.isinf(m.value)]
+        for i in range(0, len(metrics), 1000):
+            _retry(lambda chunk=metrics[i:i + 1000]: self.client.log_batch(self.run_id, metrics=chunk))
+        self.last_step = step
+        return True
+
+    def finish(self) -> None:
+        for name in (CONFIG_FILE, ACTOR_FILE):
+            if (self.run_dir / name).exists():
+                _retry(lambda n=name: self.client.log_artifact(self.run_id, str(self.run_dir / n)))
+        _retry(lambda: self.client.set_terminated(self.run_id, "FINISHED"))
+
+    def fail(self, error: str) -> None:
+        try:
+            _retry(lambda: self.client.set_tag(self.run_id, "error", error[:5000]))
+            _retry(lambda: self.client.set_terminated(self.run_id, "FAILED"))
+        except Exception:  # noqa: BLE001 - never hide the trial's own error behind a tracking one
+            pass

@@ -1,0 +1,113 @@
+"""λ tuning with Optuna: the `lambda: tuned` hook, and a 3-trial study killed mid-trial and resumed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from harness.config import ConfigError
+from harness.tune import resolve_lambda, suggest_lambda
+
+DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
+TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=32", "--set", "start_steps=100"]
+
+
+def test_lambda_tuned_resolves_and_rescales(tmp_path, monkeypatch):
+    monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path))
+    (tmp_path / "lambda_Hopper-v5.yaml").write_text(yaml.safe_dump({
+        "task": "Hopper-v5", "steps": 50_000,
+        "params": {"lambda_schedule": "cosine", "lambda0": 0.8, "lambda_min": 0.1, "lambda_horizon": 20_000},
+    }))
+    resolved = resolve_lambda({"lambda": "tuned", "ratio": 0.5, "lambda_min": 0.0}, "Hopper-v5", 500_000)
+    # horizons scale with the budget; parameters given beside `lambda` win
+    assert resolved == {"lambda_schedule": "cosine", "lambda0": 0.8, "lambda_min": 0.0,
+                        "lambda_horizon": 200_000, "ratio": 0.5}
+    assert resolve_lambda({"ratio": 0.5}, "Hopper-v5", 1000) == {"ratio": 0.5}
+    with pytest.raises(ConfigError, match="lambda_Walker2d-v5.yaml does not exist; run `harness tune lambda"):
+        resolve_lambda({"lambda": "tuned"}, "Walker2d-v5", 1000)
+    with pytest.raises(ConfigError, match="was tuned for Hopper-v5, not Ant-v5"):
+        resolve_lambda({"lambda": str(tmp_path / "lambda_Hopper-v5.yaml")}, "Ant-v5", 1000)
+    with pytest.raises(ConfigError, match="neither 'tuned' nor"):
+        resolve_lambda({"lambda": 0.5}, "Hopper-v5", 1000)
+
+
+def test_search_space_is_valid_for_asilfd():
+    import optuna
+
+    from harness.envs import get_task
+    from harness.registry import get_algo
+
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    seen = set()
+    for _ in range(30):
+        params = suggest_lambda(study.ask(), 50_000)
+        get_algo("asilfd").make_config(get_task("Hopper-v5"), params)  # every point builds
+        assert params["lambda_min"] <= params["lambda0"]
+        seen.add(params["lambda_schedule"])
+    assert seen == {"step", "linear", "exponential", "cosine", "constant"}
+
+
+@pytest.mark.slow
+def test_study_killed_mid_trial_resumes_that_trial(tmp_path):
+    import optuna
+
+    from harness.cli import main
+
+    storage = tmp_path / "results"
+    out = tmp_path / "tuned" / "lambda_Hopper-v5.yaml"
+    args = ["tune", "lambda", "--task", "Hopper-v5", "--trials", "3", "--budget", "paper", "--steps", "600",
+            "--eval-every", "200", "--eval-episodes", "1", "--threads", "1", "--storage", str(storage),
+            "--out", str(out), "--demos-dir", str(DEMOS), *TINY]
+    study_dir = storage / "tune_lambda_Hopper-v5"
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+    def rows(n: int) -> int:
+        path = study_dir / "trials" / str(n) / "metrics.csv"
+        return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
+
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (out.exists() and rows(1) >= 1):
+            assert proc.poll() is None, "the study ended before it could be interrupted"
+            time.sleep(0.1)
+        assert out.exists() and rows(1) >= 1, "trial 1 did not get going in time"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    first = (study_dir / "trials" / "0" / "metrics.csv").read_bytes()
+    interrupted = optuna.load_study(study_name="lambda", storage=f"sqlite:///{study_dir / 'optuna.db'}")
+    assert [t.state.name for t in interrupted.trials] == ["COMPLETE", "RUNNING"]
+    params_1 = interrupted.trials[1].params
+
+    assert main(args + ["--resume"]) == 0
+    study = optuna.load_study(study_name="lambda", storage=f"sqlite:///{study_dir / 'optuna.db'}")
+    # Trial 1 was continued (same number, same parameters), not failed and re-sampled.
+    assert [t.number for t in study.trials] == [0, 1, 2]
+    assert all(t.state.name in ("COMPLETE", "PRUNED") for t in study.trials)
+    assert study.trials[1].params == params_1
+    assert (study_dir / "trials" / "0" / "metrics.csv").read_bytes() == first  # not rerun
+    for trial in study.trials:
+        steps = [int(line.split(",")[0]) for line in
+                 (study_dir / "trials" / str(trial.number) / "metrics.csv").read_text().splitlines()[1:]]
+        assert len(steps) == 3 and steps[-1] == 600 and len(set(steps)) == 3
+        assert sorted(trial.intermediate_values) == [0, 1, 2]
+    best = yaml.safe_load(out.read_text())
+    assert best["task"] == "Hopper-v5" and best["steps"] == 600 and best["finished_trials"] == 3
+    assert best["best_value"] == pytest.approx(study.best_value)
+    assert best["params"] == study.best_trial.user_attrs["params"]
+    # `harness run --set lambda=FILE` takes the tuned schedule, rescaled to its own budget.
+    resolved = resolve_lambda({"lambda": str(out)}, "Hopper-v5", 1200)
+    assert resolved["lambda_schedule"] == best["params"]["lambda_schedule"]
+    for key in ("lambda_horizon", "lambda_interval"):
+        if key in best["params"]:
+            assert resolved[key] == max(1, round(best["params"][key] * 2))
+    assert json.dumps(resolved)
