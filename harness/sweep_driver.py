@@ -349,7 +349,7 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
     tuner = tune.Tuner(
         trainable,
         param_space={"trial": tune.grid_search([t.to_dict() for t in pending]), "settings": settings},
-        tune_config=tune.TuneConfig(max_concurrent_trials=options.max_concurrent,
+        tune_config=tune.TuneConfig(max_concurrent_trials=options.max_concurrent, reuse_actors=True,
                                     trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
         run_config=tune.RunConfig(
             name=f"launch-{datetime.now().strftime('%Y%m%d-%H%M%S')}",
