@@ -29,7 +29,7 @@ import torch
 
 from algorithms.base import Algorithm, Batch, Demonstrations, Transition
 from algorithms.buffers import ReplayBuffer, to_batch
-from algorithms.networks import Actor, CriticEnsemble, soft_update
+from algorithms.networks import CRITIC_INITS, Actor, CriticEnsemble, soft_update
 
 ACTOR_Q = ("mean", "first")
 
@@ -68,6 +68,8 @@ class ActorCriticConfig:
     """environment steps with uniformly random actions before the policy acts"""
     buffer_capacity: int = 1_000_000
     """capacity of the sample replay buffer B_m"""
+    critic_init: str = "authors"
+    """critic weights: 'authors' (truncated normal σ = 1/(2√in), zero bias) or 'linear' (nn.Linear's)"""
 
     def __post_init__(self) -> None:
         if not 1 <= self.num_target_critics <= self.num_critics:
@@ -75,6 +77,8 @@ class ActorCriticConfig:
                 f"num_target_critics (M={self.num_target_critics}) must be between 1 and "
                 f"num_critics (N={self.num_critics})"
             )
+        if self.critic_init not in CRITIC_INITS:
+            raise ValueError(f"critic_init {self.critic_init!r} is not one of {CRITIC_INITS}")
         if self.actor_q not in ACTOR_Q:
             raise ValueError(f"actor_q {self.actor_q!r} is not one of {ACTOR_Q}")
         for name in ("utd", "policy_delay", "batch_size"):
@@ -105,7 +109,9 @@ class ActorCritic(Algorithm):
 
         self.actor = Actor(obs_dim, act_dim, cfg.hidden, act_limit).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critics = CriticEnsemble(obs_dim, act_dim, cfg.hidden, cfg.num_critics).to(self.device)
+        self.critics = CriticEnsemble(
+            obs_dim, act_dim, cfg.hidden, cfg.num_critics, cfg.critic_init
+        ).to(self.device)
         self.critics_target = copy.deepcopy(self.critics).requires_grad_(False)
         # Fused Adam: one kernel for all parameters; on CPU it halves the optimizer's time.
         fused = self.device.type in ("cpu", "cuda")

@@ -38,18 +38,30 @@ class Actor(nn.Module):
         return self.act_limit * torch.tanh(self.net(obs))
 
 
+CRITIC_INITS = ("authors", "linear")
+
+
 class EnsembleLinear(nn.Module):
     """N independent linear layers: weight (N, in, out), bias (N, 1, out).
 
-    Initialised like ``nn.Linear`` (Kaiming-uniform weights, uniform bias in ±1/√in), member
-    by member, so an ensemble of one is an ordinary linear layer.
+    ``init="authors"`` (the A-SILfD authors' ensemble, ``algo/redq_td3/model.py``): weights from
+    a normal distribution truncated at ±2σ with σ = 1 / (2√in), zero biases. ``init="linear"``:
+    each member initialised like ``nn.Linear`` (Kaiming-uniform weights, biases uniform in
+    ±1/√in), so that N = 2 reproduces TD3's two ordinary critics.
     """
 
-    def __init__(self, in_features: int, out_features: int, ensemble_size: int):
+    def __init__(self, in_features: int, out_features: int, ensemble_size: int, init: str = "authors"):
         super().__init__()
+        if init not in CRITIC_INITS:
+            raise ValueError(f"critic init {init!r} is not one of {CRITIC_INITS}")
         self.weight = nn.Parameter(torch.empty(ensemble_size, in_features, out_features))
         self.bias = nn.Parameter(torch.empty(ensemble_size, 1, out_features))
         bound = 1.0 / math.sqrt(in_features)
+        if init == "authors":
+            std = 0.5 * bound
+            nn.init.trunc_normal_(self.weight, std=std, a=-2 * std, b=2 * std)
+            nn.init.zeros_(self.bias)
+            return
         for member in range(ensemble_size):
             # nn.Linear's init on the (out, in) layout, transposed into ours.
             w = torch.empty(out_features, in_features)
@@ -79,11 +91,13 @@ class CriticEnsemble(nn.Module):
     ∂Q/∂a but must not spend time on ∂Q/∂φ.
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], ensemble_size: int):
+    def __init__(
+        self, obs_dim: int, act_dim: int, hidden: Sequence[int], ensemble_size: int, init: str = "authors"
+    ):
         super().__init__()
         sizes = [obs_dim + act_dim, *hidden, 1]
         self.layers = nn.ModuleList(
-            EnsembleLinear(i, o, ensemble_size) for i, o in zip(sizes[:-1], sizes[1:])
+            EnsembleLinear(i, o, ensemble_size, init) for i, o in zip(sizes[:-1], sizes[1:])
         )
         self.ensemble_size = ensemble_size
 

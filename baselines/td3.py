@@ -24,7 +24,7 @@ offline phase only (``algorithms/pretraining.py``):
 
 Departures (docs/algorithms.md): the critic loss is the mean over the two critics where the
 author's code sums them (a constant factor of 2, which Adam's update is invariant to up to its ε); the networks
-are the shared ones (ReLU MLPs; the ensemble initialises each member like ``nn.Linear``).
+are the shared ones (ReLU MLPs; ``critic_init: linear`` initialises each member like ``nn.Linear``).
 """
 
 from __future__ import annotations
@@ -48,6 +48,8 @@ class TD3Config(ActorCriticConfig):
     """M: the target's min is over both critics (no random subset)"""
     actor_q: str = "first"
     """the actor maximises Q_φ1 alone"""
+    critic_init: str = "linear"
+    """TD3's critics are ordinary nn.Linear layers, initialised as such"""
     actor_lr: float = 3e-4
     """actor Adam learning rate (author's code; the 2018 paper: 1e-3)"""
     critic_lr: float = 3e-4

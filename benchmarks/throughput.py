@@ -106,24 +106,30 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
         algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=repeat)
         if algo.uses_demos:
             algo.pretrain(load_demos("expert", task))
-        env = make_env(task)
-        obs, _ = env.reset(seed=repeat)
-
-        def one_step():
-            nonlocal obs
-            action = algo.act(obs, explore=True)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
-            algo.update()
-            obs = next_obs
-            if terminated or truncated:
-                algo.end_episode()
-                obs, _ = env.reset()
-
+        loop = OnlineLoop(algo, make_env(task), seed=repeat)
         for _ in range(400):  # past the start steps: every step now acts with the policy
-            one_step()
-        rates.append(median_rate(one_step, steps, 1))
+            loop.step()
+        rates.append(median_rate(loop.step, steps, 1))
     return statistics.median(rates)
+
+
+class OnlineLoop:
+    """The trainer's inner loop without evaluation, logging or checkpoints."""
+
+    def __init__(self, algo, env, seed: int):
+        self.algo, self.env = algo, env
+        self.obs, _ = env.reset(seed=seed)
+
+    def step(self) -> None:
+        algo, obs = self.algo, self.obs
+        action = algo.act(obs, explore=True)
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
+        algo.update()
+        self.obs = next_obs
+        if terminated or truncated:
+            algo.end_episode()
+            self.obs, _ = self.env.reset()
 
 
 def main() -> None:
