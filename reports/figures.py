@@ -63,6 +63,9 @@ def panel_notes(trials: pd.DataFrame, has_evals: set[tuple[str, str]],
     return out
 
 
+SHORT_CURVE = 25  # evaluations; curves this short get a marker at each point
+
+
 def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple], title: str,
                   notes: list[str] | None = None) -> Figure:
     """A demos × task grid of panels; per panel one line per group (mean over seeds ±1 std).
@@ -88,7 +91,9 @@ def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple]
                     continue
                 curve = seed_mean_curve(part)
                 std = curve["std"].fillna(0.0)
-                (line,) = ax.plot(curve["x"], curve["mean"], color=color, lw=1.6, label=label)
+                # Markers on short curves, so that a single evaluation still shows as a point.
+                marker = "o" if len(curve) <= SHORT_CURVE else None
+                (line,) = ax.plot(curve["x"], curve["mean"], color=color, lw=1.6, label=label, marker=marker, ms=3)
                 ax.fill_between(curve["x"], curve["mean"] - std, curve["mean"] + std, color=color, alpha=0.18, lw=0)
                 handles[label] = line
                 top = max(top, float((curve["mean"] + std).max()))
