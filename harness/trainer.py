@@ -200,7 +200,10 @@ class Trainer:
         if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
             if self.demos is None and self.algo.uses_demos:
                 self.demos = load_run_demos(self.run)
-            self.pretrain_metrics = self.algo.pretrain(self.demos)
+            try:
+                self.pretrain_metrics = self.algo.pretrain(self.demos)
+            except ValueError as e:  # e.g. more demonstrations than the replay buffer holds
+                raise HarnessError(f"pre-training {self.run.algo} on demos {self.run.demos!r}: {e}") from e
             self.save_checkpoint()
         bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
                    unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")

@@ -18,7 +18,8 @@ def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
 
 
 def one_line_error(code: int, err: str, *needles: str) -> None:
-    lines = [line for line in err.splitlines() if line.strip()]
+    # The "run directory: ..." notice of a run that started is information, not part of the error.
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("run directory:")]
     assert code == 2, err
     assert len(lines) == 1, lines
     assert lines[0].startswith("harness: error:")
@@ -136,3 +137,9 @@ def test_resume_continues_with_a_larger_budget(capsys, finished_run):
     assert code == 0 and "finished 180 steps" in out
     steps = [line.split(",")[0] for line in (finished_run / "metrics.csv").read_text().splitlines()[1:]]
     assert steps[-1] == "180" and len(steps) == len(set(steps)), steps
+
+
+def test_demos_larger_than_the_replay_buffer(capsys, tmp_path, demos_dir):
+    code, _, err = run_cli(capsys, "run", "--algo", "redq_lfd", "--demos-dir", str(demos_dir),
+                           "--set", "buffer_capacity=100", "--out", str(tmp_path / "r"), "--no-progress")
+    one_line_error(code, err, "redq_lfd", "do not fit a buffer of capacity 100")
