@@ -81,9 +81,17 @@ class ActorCriticConfig:
             raise ValueError(f"critic_init {self.critic_init!r} is not one of {CRITIC_INITS}")
         if self.actor_q not in ACTOR_Q:
             raise ValueError(f"actor_q {self.actor_q!r} is not one of {ACTOR_Q}")
-        for name in ("utd", "policy_delay", "batch_size"):
+        for name in ("utd", "policy_delay", "batch_size", "buffer_capacity"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("exploration_noise", "target_noise", "target_noise_clip", "start_steps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
+        for name in ("actor_lr", "critic_lr"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if not (0.0 <= self.gamma <= 1.0 and 0.0 < self.tau <= 1.0):
+            raise ValueError(f"need 0 ≤ gamma ≤ 1 and 0 < tau ≤ 1, got gamma={self.gamma}, tau={self.tau}")
 
 
 class ActorCritic(Algorithm):

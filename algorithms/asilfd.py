@@ -31,7 +31,7 @@ import torch
 
 from algorithms.actor_critic import ActorCritic, ActorCriticConfig
 from algorithms.base import Batch, Demonstrations, Transition
-from algorithms.buffers import ExperienceBuffer, TrajectoryBuffer, to_batch
+from algorithms.buffers import ADMISSION_POLICIES, ExperienceBuffer, TrajectoryBuffer, to_batch
 from algorithms.schedules import LambdaSchedule
 
 POLICY_LOSSES = ("normalised", "raw")
@@ -82,6 +82,10 @@ class ASILfDConfig(ActorCriticConfig):
             raise ValueError(f"ratio must be in [0, 1), got {self.ratio}")
         if self.policy_loss not in POLICY_LOSSES:
             raise ValueError(f"policy_loss {self.policy_loss!r} is not one of {POLICY_LOSSES}")
+        if self.be_policy not in ADMISSION_POLICIES:
+            raise ValueError(f"be_policy {self.be_policy!r} is not one of {ADMISSION_POLICIES}")
+        if self.be_capacity < 1 or self.be_max_transitions < 1:
+            raise ValueError("be_capacity and be_max_transitions must be at least 1")
         self.schedule()  # validates the schedule fields
 
     def schedule(self) -> LambdaSchedule:
@@ -132,7 +136,11 @@ class ASILfD(ActorCritic):
         self.trajectory.add(transition)
 
     def end_episode(self) -> None:
-        admitted = self.experience.offer(self.trajectory.episode_return, self.trajectory.arrays())
+        episode_return = self.trajectory.episode_return
+        # Check first: most episodes are rejected, and need not be converted to arrays.
+        admitted = self.experience.admits(episode_return) and self.experience.offer(
+            episode_return, self.trajectory.arrays()
+        )
         if admitted or not self.cfg.authors_trajectory_bug:
             self.trajectory.clear()
         else:
@@ -168,6 +176,7 @@ class ASILfD(ActorCritic):
             "charts/lambda": self.lam,
             "buffer/size_e": float(len(be)),
             "buffer/r_min": float(be.r_min),
+            "buffer/admission_bar": float(be.admission_bar),
             "buffer/mean_return_e": be.mean_return,
             "buffer/insertions": float(be.insertions),
             "buffer/evictions": float(be.evictions),

@@ -61,6 +61,18 @@ class Demonstrations:
     def num_episodes(self) -> int:
         return len(self.episode_returns)
 
+    def buffer_arrays(self, mask: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The transitions (all, or where ``mask``) as replay-buffer fields, marked ``is_demo``."""
+        mask = np.ones(len(self), bool) if mask is None else mask
+        return {
+            "obs": self.obs[mask],
+            "actions": self.actions[mask],
+            "rewards": self.rewards[mask],
+            "next_obs": self.next_obs[mask],
+            "terminals": self.terminals[mask].astype(np.float32),
+            "is_demo": np.ones(int(mask.sum()), np.bool_),
+        }
+
     def episode(self, k: int) -> Demonstrations:
         """Trajectory ``k`` alone."""
         return self.select([k])

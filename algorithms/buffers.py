@@ -24,6 +24,7 @@ import torch
 from algorithms.base import Batch, Demonstrations, Transition
 
 ADMISSION_POLICIES = ("authors", "best_k")
+BATCH_FIELDS = Batch._fields
 
 
 class ReplayBuffer:
@@ -51,14 +52,15 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, t: Transition, is_demo: bool = False) -> None:
+    def add(self, t: Transition) -> None:
+        """Store one online (not demonstration) transition."""
         i = self.ptr
         self.obs[i] = t.obs
         self.actions[i] = t.action
         self.rewards[i] = t.reward
         self.next_obs[i] = t.next_obs
         self.terminals[i] = float(t.terminated)
-        self.is_demo[i] = is_demo
+        self.is_demo[i] = False
         self.ptr = (self.ptr + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -79,7 +81,8 @@ class ReplayBuffer:
         return rng.integers(0, self.size, size=count)
 
     def gather(self, idx: np.ndarray) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name)[idx] for name in self.FIELDS}
+        """The rows ``idx`` of the fields a training batch needs."""
+        return {name: getattr(self, name)[idx] for name in BATCH_FIELDS}
 
     @property
     def demo_count(self) -> int:
@@ -105,13 +108,7 @@ def to_batch(parts: list[dict[str, np.ndarray]], device: torch.device) -> Batch:
         array = parts[0][name] if len(parts) == 1 else np.concatenate([p[name] for p in parts])
         return torch.as_tensor(array, device=device)
 
-    return Batch(
-        obs=field("obs"),
-        actions=field("actions"),
-        rewards=field("rewards"),
-        next_obs=field("next_obs"),
-        terminals=field("terminals"),
-    )
+    return Batch(**{name: field(name) for name in BATCH_FIELDS})
 
 
 class TrajectoryBuffer:
@@ -128,7 +125,7 @@ class TrajectoryBuffer:
         self.transitions.append(t)
         self.episode_return += float(t.reward)
 
-    def arrays(self, is_demo: bool = False) -> dict[str, np.ndarray]:
+    def arrays(self) -> dict[str, np.ndarray]:
         ts = self.transitions
         return {
             "obs": np.asarray([t.obs for t in ts], np.float32),
@@ -136,7 +133,7 @@ class TrajectoryBuffer:
             "rewards": np.asarray([t.reward for t in ts], np.float32),
             "next_obs": np.asarray([t.next_obs for t in ts], np.float32),
             "terminals": np.asarray([t.terminated for t in ts], np.float32),
-            "is_demo": np.full(len(ts), is_demo),
+            "is_demo": np.zeros(len(ts), np.bool_),
         }
 
     def clear(self) -> None:
@@ -198,8 +195,6 @@ class ExperienceBuffer:
         self.policy = policy
         self.capacity = capacity
         self.return_threshold = return_threshold
-        self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.max_transitions = max_transitions
         self.storage = ReplayBuffer(obs_dim, act_dim, max_transitions)
         self.scores: list[float] = []  # authors: best `capacity` returns, descending
         self.trajectories: list[_StoredTrajectory] = []  # best_k: what B_e holds
@@ -213,10 +208,19 @@ class ExperienceBuffer:
 
     @property
     def r_min(self) -> float:
-        """The return a new trajectory has to beat (−inf while B_e is empty)."""
+        """The lowest return of the score list (``authors``) or of B_e (``best_k``); −inf while
+        empty. Under ``authors`` a trajectory is also admitted above ``return_threshold``, so
+        the bar it really has to clear is ``admission_bar``."""
         if self.policy == "authors":
             return min(self.scores) if self.scores else -np.inf
         return min(t.episode_return for t in self.trajectories) if self.trajectories else -np.inf
+
+    @property
+    def admission_bar(self) -> float:
+        """The return a new trajectory has to beat to be admitted."""
+        if self.policy == "authors" and self.return_threshold is not None:
+            return min(self.r_min, self.return_threshold)
+        return self.r_min
 
     @property
     def mean_return(self) -> float:
@@ -229,24 +233,11 @@ class ExperienceBuffer:
     def add_demonstrations(self, demos: Demonstrations) -> None:
         """Put every demonstration trajectory into B_e unconditionally (Algorithm 1, line 1)."""
         for k in range(demos.num_episodes):
-            mask = demos.episode_index == k
-            data = {
-                "obs": demos.obs[mask],
-                "actions": demos.actions[mask],
-                "rewards": demos.rewards[mask],
-                "next_obs": demos.next_obs[mask],
-                "terminals": demos.terminals[mask].astype(np.float32),
-                "is_demo": np.ones(int(mask.sum()), np.bool_),
-            }
+            data = demos.buffer_arrays(demos.episode_index == k)
             self._insert(float(demos.episode_returns[k]), data, count_insertion=False)
 
     def admits(self, episode_return: float) -> bool:
-        if self.policy == "authors":
-            beats_threshold = (
-                self.return_threshold is not None and episode_return > self.return_threshold
-            )
-            return episode_return > self.r_min or beats_threshold
-        return episode_return > self.r_min
+        return episode_return > self.admission_bar
 
     def offer(self, episode_return: float, data: dict[str, np.ndarray]) -> bool:
         """Admit the trajectory if its return earns it; returns whether it was admitted."""

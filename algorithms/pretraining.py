@@ -107,14 +107,7 @@ def behaviour_cloning(
 
 def add_demonstrations(replay: ReplayBuffer, demos: Demonstrations) -> None:
     """Append every demonstration transition to ``replay``, marked ``is_demo``."""
-    replay.extend({
-        "obs": demos.obs,
-        "actions": demos.actions,
-        "rewards": demos.rewards,
-        "next_obs": demos.next_obs,
-        "terminals": demos.terminals.astype(np.float32),
-        "is_demo": np.ones(len(demos), np.bool_),
-    })
+    replay.extend(demos.buffer_arrays())
 
 
 class _Pretrained(ActorCritic):

@@ -60,9 +60,13 @@ def main_run(args: argparse.Namespace) -> int:
     from harness.trainer import Trainer
 
     if args.resume is not None:
-        given = [k for k in ("algo", "task", "demos", "seed", "config", "out") if getattr(args, k)]
-        if given or args.set:
-            raise HarnessError(f"--resume takes its settings from the run directory; drop {given or ['--set']}")
+        run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
+                       "checkpoint_every", "threads", "device", "config", "out")
+        given = [f"--{k.replace('_', '-')}" for k in run_options if getattr(args, k) is not None]
+        given += ["--set"] * bool(args.set) + ["--no-fetch"] * args.no_fetch
+        if given:
+            raise HarnessError(f"--resume takes its settings from the run directory (only --steps may change); "
+                               f"drop {' '.join(given)}")
         trainer = Trainer.resume(args.resume, steps=args.steps, progress=not args.no_progress)
     else:
         file_values = read_yaml(args.config) if args.config else {}

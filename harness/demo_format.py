@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +32,7 @@ import numpy as np
 from algorithms.base import Demonstrations
 from harness.demos import DemoError
 from harness.envs import TaskSpec
+from harness.files import atomic_write_bytes
 
 FORMAT_KEY = "format"
 FORMAT = "asilfd-harness-demos/1"
@@ -45,22 +44,6 @@ OPTIONAL_KEYS = ("episode_returns", "episode_lengths")
 
 def is_canonical(arrays: dict[str, np.ndarray]) -> bool:
     return FORMAT_KEY in arrays
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write to a unique hidden temporary file beside ``path``, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        tmp.chmod(0o644)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _string(arrays: dict[str, np.ndarray], key: str, path: Path) -> str:
@@ -112,6 +95,8 @@ def load_canonical(path: Path, arrays: dict[str, np.ndarray], task: TaskSpec) ->
             raise fail(f"array {key!r} has dtype {arrays[key].dtype}, expected bool")
 
     obs, next_obs, actions = arrays["obs"], arrays["next_obs"], arrays["actions"]
+    if obs.ndim != 2:
+        raise fail(f"obs has shape {obs.shape}, but {task.env_id} needs (n, {task.obs_dim})")
     n = len(obs)
     if n == 0:
         raise fail("holds no transitions")
@@ -204,5 +189,5 @@ def save_canonical(path: Path | str, demos: Demonstrations, task: TaskSpec,
     path = Path(path)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **canonical_arrays(demos, task, metadata or {}))
-    atomic_write(path, buffer.getvalue())
+    atomic_write_bytes(path, buffer.getvalue())
     return path

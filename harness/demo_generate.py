@@ -141,8 +141,9 @@ def generate_demos(
     from harness.config import RunConfig, build
     from harness.demo_store import store_file
     from harness.demos import set_dir
+    from harness.files import atomic_torch_save, atomic_write_bytes
     from harness.registry import get_algo
-    from harness.trainer import Trainer, atomic_torch_save
+    from harness.trainer import Trainer
 
     log = log or (lambda message: print(message, file=sys.stderr))
     demos_dir = Path(demos_dir) if demos_dir is not None else default_demos_dir()
@@ -199,5 +200,5 @@ def generate_demos(
         "expert_step": expert.step, "imperfect_step": imperfect.step, "warning": warning,
         "files": {k: str(v) for k, v in result.files.items()}, "returns": result.returns,
     }
-    (work_dir / "generate.json").write_text(json.dumps(summary, indent=2))
+    atomic_write_bytes(work_dir / "generate.json", json.dumps(summary, indent=2).encode())
     return result

@@ -1,6 +1,6 @@
 """The demos directory as a store: fetch-on-demand, import, and an inventory of what is there.
 
-``ensure_demos`` is what ``harness run`` (``Trainer.load_demos``) and ``harness sweep`` call: it
+``ensure_demos`` is what ``harness run`` (``harness.trainer.load_run_demos``) and ``harness sweep`` call: it
 loads a demo set and, when one of the paper's sets is missing, fetches it first (one line on
 stderr). Layout of the directory (``harness.demos.default_demos_dir``)::
 
@@ -14,7 +14,6 @@ one file per task and set, in the paper's layout or the harness's canonical form
 from __future__ import annotations
 
 import re
-import shutil
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -41,6 +40,7 @@ from harness.demos import (
     set_dir,
 )
 from harness.envs import TASKS, TaskSpec
+from harness.files import atomic_write_bytes
 
 FILE_PATTERN = re.compile(r"expert_data_no_img_(?P<family>\w+?)_scores_(?P<score>-?[\d.]+)_episodes_(?P<k>\d+)\.npz")
 FAMILIES = {spec.family: spec for spec in TASKS.values()}
@@ -118,13 +118,7 @@ def store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | Non
         raise DemoError(f"demo set {name!r} already has a file for {task.env_id} ({existing[0]}); "
                         "pass --replace to replace it")
     if data_from is not None:
-        folder.mkdir(parents=True, exist_ok=True)
-        tmp = folder / f".{dest.name}.import.tmp"
-        try:
-            shutil.copyfile(data_from, tmp)
-            tmp.replace(dest)
-        finally:
-            tmp.unlink(missing_ok=True)
+        atomic_write_bytes(dest, Path(data_from).read_bytes())
     else:
         save_canonical(dest, demos, task, metadata)
     for old in existing:

@@ -184,13 +184,13 @@ def load_demo_file(path: Path | str, task: TaskSpec) -> Demonstrations:
 
     obs, actions = arrays["obs"], arrays["actions"]
     rewards = arrays["rewards"].reshape(-1) if arrays["rewards"].ndim == 2 else arrays["rewards"]
-    n = len(obs)
     expected_cols = task.demo_obs_dim + 1
     if obs.ndim != 2 or obs.shape[1] != expected_cols:
         raise fail(
             f"obs has shape {obs.shape}, but {task.env_id} needs (n, {expected_cols}): "
             f"{task.demo_obs_dim} observation columns and the time feature"
         )
+    n = len(obs)
     if actions.shape != (n, task.act_dim):
         raise fail(f"actions has shape {actions.shape}, but {task.env_id} needs ({n}, {task.act_dim})")
     if rewards.shape != (n,):

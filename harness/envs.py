@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 
 class HarnessError(Exception):
@@ -55,4 +56,6 @@ def get_task(name: str) -> TaskSpec:
 
 
 def make_env(task: TaskSpec) -> gym.Env:
+    import gymnasium as gym  # here, not at the top: reports read TASKS without gymnasium
+
     return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, **task.make_kwargs)

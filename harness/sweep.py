@@ -461,7 +461,7 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
     budget = effective_budget(sweep, budget_name, steps)
     used_patterns: set[str] = set()
     trials: list[Trial] = []
-    seen: set[str] = set()
+    seen: dict[str, str] = {}  # trial id → its demos
     for algo in sweep.algorithms:
         entry = get_algo(algo)
         variants = [v for v in sweep.variants if v.algorithms is None or algo in v.algorithms]
@@ -484,8 +484,11 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
                                  if any(fnmatch.fnmatchcase(f, p) for f in to_dict(params)))
             tid = trial_id(algo, task, demos, variant.name, seed)
             if tid in seen:
-                continue
-            seen.add(tid)
+                if seen[tid] != demos:  # e.g. two demo files with the same name in other folders
+                    raise SweepError(f"sweep file {sweep.source}: demos {seen[tid]!r} and {demos!r} give "
+                                     f"the same trial id {tid!r}; rename one of the files")
+                continue  # the same trial listed twice
+            seen[tid] = demos
             run = RunConfig(
                 algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
                 eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,

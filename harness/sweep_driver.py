@@ -34,9 +34,10 @@ from typing import Any
 from urllib.parse import urlparse
 
 from harness.envs import HarnessError, get_task
+from harness.files import atomic_write_bytes
 from harness.sweep import SweepError, Trial, effective_budget, expand, load_sweep, select
 from harness.sweep_trial import is_finished, run_trial, trial_dir
-from harness.trainer import atomic_write_bytes, read_status
+from harness.trainer import read_status
 
 SWEEP_FILE = "sweep.json"
 RAY_DIR = "ray"
@@ -150,7 +151,12 @@ def plan(name: str, options: SweepOptions) -> tuple[Any, Path, dict[str, Any], l
     if options.resume:
         if not state_path.exists():
             raise SweepError(f"nothing to resume: {state_path} does not exist (start the sweep without --resume)")
-        state = json.loads(state_path.read_text())
+        try:
+            state = json.loads(state_path.read_text())
+        except (OSError, ValueError) as e:
+            raise SweepError(f"cannot resume from {state_path}: it is not readable JSON ({e})") from e
+        if not isinstance(state, dict) or not {"budget", "trials"} <= set(state):
+            raise SweepError(f"cannot resume from {state_path}: it is not a sweep state (no budget / trials)")
         if options.budget and options.budget != state["budget"]:
             raise SweepError(f"{sweep_dir} ran with --budget {state['budget']}; resume it with that budget "
                              f"or start a new sweep in another --storage")
@@ -202,19 +208,11 @@ def _merge_trials(state: dict[str, Any], trials: list[Trial], statuses: dict[str
 
 def prepare_demos(trials: list[Trial], options: SweepOptions) -> None:
     """Every demo set the trials need is present (fetched if allowed) and loads cleanly."""
-    try:
-        from harness.demo_store import ensure_demos
-    except ImportError:  # the demo store is optional: plain loading still checks the files
-        ensure_demos = None
-    from harness.demos import load_demos
+    from harness.demo_store import ensure_demos
 
     for task, demos, demos_dir in sorted({(t.task, t.demos, t.run.demos_dir) for t in trials if t.demos != "none"},
                                          key=str):
-        directory = Path(demos_dir) if demos_dir else None
-        if ensure_demos is not None:
-            ensure_demos(demos, get_task(task), directory, fetch=options.fetch)
-        else:
-            load_demos(demos, get_task(task), directory)
+        ensure_demos(demos, get_task(task), Path(demos_dir) if demos_dir else None, fetch=options.fetch)
 
 
 def start_ray(options: SweepOptions, trial_cpus: int) -> bool:

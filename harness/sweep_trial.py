@@ -19,8 +19,9 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from harness.files import atomic_write_bytes
 from harness.sweep import Trial
-from harness.trainer import CONFIG_FILE, Trainer, atomic_write_bytes, read_status
+from harness.trainer import CONFIG_FILE, Trainer, read_status
 
 TRIAL_FILE = "trial.json"
 TUNE_CHECKPOINT_FILE = "run_checkpoint.json"

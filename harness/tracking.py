@@ -31,7 +31,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from harness.trainer import ACTOR_FILE, CONFIG_FILE, atomic_write_bytes
+from harness.files import atomic_write_bytes
+from harness.trainer import ACTOR_FILE, CONFIG_FILE
 
 RUN_FILE = "mlflow_run.json"
 DB_FILE = "mlflow.db"

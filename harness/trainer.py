@@ -38,6 +38,7 @@ from algorithms.base import Algorithm, Demonstrations, Transition
 from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
 from harness.demo_store import ensure_demos
 from harness.envs import HarnessError, get_task, make_env
+from harness.files import atomic_torch_save, atomic_write_bytes
 from harness.registry import get_algo
 
 CONFIG_FILE = "config.yaml"
@@ -46,22 +47,6 @@ CHECKPOINT_FILE = "checkpoint.pt"
 ACTOR_FILE = "actor.pt"
 STATUS_FILE = "status.json"
 NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps")  # metric columns that vary run to run
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write to a temporary file beside ``path``, then rename: a crash leaves the old file."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    buffer = io.BytesIO()
-    torch.save(obj, buffer)
-    atomic_write_bytes(path, buffer.getvalue())
 
 
 class MetricsLog:
@@ -172,10 +157,10 @@ class Trainer:
         params = entry.make_config(task, overrides)
         # Bad demonstrations fail here, before anything is written.
         demos = load_run_demos(run) if entry.cls.uses_demos else None
+        trainer = cls(run, params, run_dir, **kwargs)  # builds the algorithm: its errors come first too
+        trainer.demos = demos
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, run, params)
-        trainer = cls(run, params, run_dir, **kwargs)
-        trainer.demos = demos
         return trainer
 
     @classmethod
@@ -321,6 +306,7 @@ class Trainer:
         }
         path = self.run_dir / CHECKPOINT_FILE
         atomic_torch_save(state, path)
+        write_status(self.run_dir, "running", self.step)  # sweeps and reports read progress here
         self.next_checkpoint = self.step + self.run.checkpoint_every
         if self.on_checkpoint is not None:
             self.on_checkpoint(path, self.step)
@@ -335,22 +321,24 @@ class Trainer:
         try:
             self.algo.load_state_dict(state["algo"])
             loop = state["loop"]
-        except (KeyError, RuntimeError, ValueError) as e:
+            self.step, self.episodes = int(loop["step"]), int(loop["episodes"])
+            self.evaluations, self.next_eval = int(loop["evaluations"]), int(loop["next_eval"])
+            self.wall_time = float(loop["wall_time"])
+            self.loss_sums, self.loss_counts = dict(loop["loss_sums"]), dict(loop["loss_counts"])
+            self.train_returns = list(loop["train_returns"])
+            self.pretrain_metrics = dict(loop["pretrain_metrics"])
+            self.last_eval_return = float(loop["last_eval_return"])
+            metric_rows = int(loop["metric_rows"])
+            env_rng = state["env_rng"]
+        except (KeyError, RuntimeError, ValueError, TypeError) as e:
             reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
             raise HarnessError(f"checkpoint {path} does not fit this run's config: {reason}") from e
-        self.step, self.episodes = int(loop["step"]), int(loop["episodes"])
-        self.evaluations, self.next_eval = int(loop["evaluations"]), int(loop["next_eval"])
-        self.wall_time = float(loop["wall_time"])
-        self.loss_sums, self.loss_counts = dict(loop["loss_sums"]), dict(loop["loss_counts"])
-        self.train_returns = list(loop["train_returns"])
-        self.pretrain_metrics = dict(loop["pretrain_metrics"])
-        self.last_eval_return = float(loop["last_eval_return"])
-        self.metrics.truncate(int(loop["metric_rows"]))
+        self.metrics.truncate(metric_rows)
         # The next checkpoint comes at the same boundary as in an uninterrupted run.
         self.next_checkpoint = self.step + self.run.checkpoint_every
         # Seed once (gymnasium needs a first seeded reset), then restore the stream.
         self.env.reset(seed=self.run.seed)
-        self.env.unwrapped.np_random.bit_generator.state = state["env_rng"]
+        self.env.unwrapped.np_random.bit_generator.state = env_rng
 
 
 def load_run_demos(run: RunConfig) -> Demonstrations | None:

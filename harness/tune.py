@@ -37,11 +37,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from algorithms.schedules import SCHEDULES
 from harness.config import ConfigError, RunConfig, parse_overrides, read_yaml
 from harness.envs import HarnessError
 
 TUNED_DIR_ENV = "HARNESS_TUNED_DIR"
-SCHEDULES = ("step", "linear", "exponential", "cosine", "constant")
 TIME_KEYS = ("lambda_interval", "lambda_horizon")
 """tuned parameters measured in environment steps: rescaled to the run's budget"""
 AUTHORS_INTERVAL = 1000  # the step schedule's interval in the authors' code, at 500k steps
@@ -207,7 +207,7 @@ class Tuning:
         import optuna
         import yaml
 
-        from harness.trainer import atomic_write_bytes
+        from harness.files import atomic_write_bytes
 
         done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
         if not done:

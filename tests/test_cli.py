@@ -117,6 +117,25 @@ def test_existing_run_directory_is_not_overwritten(capsys, finished_run, demos_d
     assert snapshot(finished_run) == before
 
 
+@pytest.mark.parametrize(("setting", "message"), [
+    ("be_policy=best_of", "be_policy 'best_of' is not one of"),
+    ("buffer_capacity=0", "buffer_capacity must be at least 1"),
+    ("exploration_noise=-0.1", "exploration_noise must be 0 or more"),
+])
+def test_invalid_parameter_values_fail_before_anything_is_written(capsys, tmp_path, demos_dir, setting, message):
+    out = tmp_path / "run"
+    code, _, err = run_cli(capsys, "run", "--demos-dir", str(demos_dir), "--set", setting, "--out", str(out))
+    one_line_error(code, err, message)
+    assert not out.exists()
+
+
+def test_resume_refuses_options_it_would_ignore(capsys, finished_run):
+    before = snapshot(finished_run)
+    code, _, err = run_cli(capsys, "run", "--resume", str(finished_run), "--eval-every", "10", "--seed", "0")
+    one_line_error(code, err, "only --steps may change", "--seed", "--eval-every")
+    assert snapshot(finished_run) == before
+
+
 def test_resume_on_something_that_is_not_a_run(capsys, tmp_path):
     code, _, err = run_cli(capsys, "run", "--resume", str(tmp_path))
     one_line_error(code, err, "is not a run directory", str(tmp_path))

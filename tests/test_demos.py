@@ -87,6 +87,7 @@ def test_a_valid_small_file_loads(tmp_path):
         (lambda a: a.pop("actions"), "missing arrays"),
         (lambda a: a.update(episode_returns=np.array([999.0])), "episode_returns says"),
         (lambda a: a.update(obs=np.array([["x"] * 12] * 20)), "dtype"),
+        (lambda a: a.update(obs=np.array(1.0, np.float32)), "obs has shape"),
     ],
 )
 def test_bad_files_get_an_error_naming_the_file(tmp_path, mutate, message):

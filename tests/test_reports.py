@@ -172,9 +172,9 @@ def pdf_pages(path: Path) -> int:
 
 
 def build(sweep: str, storage: Path, out: Path) -> subprocess.CompletedProcess:
-    """``harness report`` in a fresh interpreter that reports whether torch got imported."""
+    """``harness report`` in a fresh interpreter that reports whether torch or gymnasium got imported."""
     code = ("import sys; from harness.cli import main; rc = main(sys.argv[1:]); "
-            "print('TORCH', 'torch' in sys.modules); sys.exit(rc)")
+            "print('TORCH', 'torch' in sys.modules, 'GYM', 'gymnasium' in sys.modules); sys.exit(rc)")
     return subprocess.run([sys.executable, "-c", code, "report", sweep, "--storage", str(storage),
                            "--out", str(out), "--reps", "200"], capture_output=True, text=True, cwd=REPO)
 
@@ -211,7 +211,8 @@ def test_report_of_a_real_tiny_sweep(sweep_dir, tmp_path):
     out = tmp_path / "out" / "report.pdf"
     result = build("tiny", sweep_dir.parent, out)
     assert result.returncode == 0, result.stderr
-    assert "TORCH False" in result.stdout  # reports/ and `harness report` never import torch
+    # reports/ and `harness report` need neither torch nor the simulator: results files alone.
+    assert "TORCH False GYM False" in result.stdout
     assert f"{len(PAGES)} pages: {', '.join(PAGES)}" in result.stdout
     assert out.exists() and pdf_pages(out) == len(PAGES)
     folder = out.with_suffix("")

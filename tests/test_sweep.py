@@ -85,6 +85,12 @@ def test_grid_budgets_and_only(tmp_path):
         parse_only(["algorithm=asilfd"])
 
 
+def test_two_demo_files_with_one_name_are_an_error_not_a_lost_trial(tmp_path):
+    path = write_sweep(tmp_path / "tiny.yaml", demos=["a/expert.npz", "b/expert.npz"])
+    with pytest.raises(SweepError, match="the same trial id .asilfd_Hopper-v5_expert_ratio=0.25_s1."):
+        load_sweep(path)
+
+
 def test_shipped_sweeps_load():
     for name, count in [("ablation_ratio", 48), ("ablation_constraint", 24), ("ablation_lambda", 60)]:
         assert len(expand(load_sweep(name), "smoke")) == count

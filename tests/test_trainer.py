@@ -89,7 +89,8 @@ def test_a_crash_mid_run_resumes_without_losing_or_duplicating_rows(tmp_path, de
 
     with pytest.raises(Crash):
         train(run, tmp_path / "crashed", on_evaluation=crash_on_third)
-    assert read_status(tmp_path / "crashed")["status"] == "running"
+    status = read_status(tmp_path / "crashed")
+    assert status["status"] == "running" and status["step"] > 0, "progress is recorded at checkpoints"
     Trainer.resume(tmp_path / "crashed", progress=False).train()
     train(run, tmp_path / "clean")
     assert metrics(tmp_path / "crashed") == metrics(tmp_path / "clean")
