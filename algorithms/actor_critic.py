@@ -94,6 +94,19 @@ class ActorCriticConfig:
             raise ValueError(f"need 0 ≤ gamma ≤ 1 and 0 < tau ≤ 1, got gamma={self.gamma}, tau={self.tau}")
 
 
+def normalised_q_bc_loss(
+    q_pi: torch.Tensor, pi: torch.Tensor, actions: torch.Tensor, q_coef: float, bc_coef: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """−q_coef · mean Q(s, π(s)) / mean|Q| + bc_coef · mean (π(s) − a)², mean|Q| detached.
+
+    TD3+BC's policy loss with q_coef = α, bc_coef = 1 (Fujimoto & Gu 2021); A-SILfD's (the
+    authors' form) with q_coef = 1, bc_coef = λ. Returns the loss and the BC term.
+    """
+    assert pi.shape == actions.shape and q_pi.shape == (len(pi),), (pi.shape, actions.shape, q_pi.shape)
+    bc_term = ((pi - actions) ** 2).mean()
+    return -q_coef * q_pi.mean() / q_pi.abs().mean().detach() + bc_coef * bc_term, bc_term
+
+
 class ActorCritic(Algorithm):
     """Deterministic actor + critic ensemble, trained online from its own replay buffer B_m."""
 

@@ -29,7 +29,7 @@ from typing import Any
 
 import torch
 
-from algorithms.actor_critic import ActorCritic, ActorCriticConfig
+from algorithms.actor_critic import ActorCritic, ActorCriticConfig, normalised_q_bc_loss
 from algorithms.base import Batch, Demonstrations, Transition
 from algorithms.buffers import ADMISSION_POLICIES, ExperienceBuffer, TrajectoryBuffer, to_batch
 from algorithms.schedules import LambdaSchedule
@@ -159,15 +159,14 @@ class ASILfD(ActorCritic):
     def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         pi = self.actor(batch.obs)  # (B, act_dim)
         q_pi = self.policy_q(batch.obs, pi)  # (B,) mean of the N critics
-        assert pi.shape == batch.actions.shape and q_pi.shape == (len(pi),)
         lam = self.lam
         if self.cfg.policy_loss == "normalised":
-            q_term = -q_pi.mean() / q_pi.abs().mean().detach()
-            bc_term = ((pi - batch.actions) ** 2).mean()
-        else:
-            q_term = -q_pi.mean()
+            loss, bc_term = normalised_q_bc_loss(q_pi, pi, batch.actions, q_coef=1.0, bc_coef=lam)
+        else:  # the paper's Eq. 17: raw Q, squared norm of the action difference
+            assert pi.shape == batch.actions.shape and q_pi.shape == (len(pi),)
             bc_term = ((pi - batch.actions) ** 2).sum(dim=-1).mean()
-        return q_term + lam * bc_term, {"losses/bc": bc_term.item()}
+            loss = -q_pi.mean() + lam * bc_term
+        return loss, {"losses/bc": bc_term.item()}
 
     def stats(self) -> dict[str, float]:
         be = self.experience

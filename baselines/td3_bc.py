@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algorithms.actor_critic import normalised_q_bc_loss
 from algorithms.base import Batch, Demonstrations
 from baselines.td3 import TD3LfD, TD3LfDConfig
 
@@ -92,10 +93,10 @@ class TD3BC(TD3LfD):
     def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         pi = self.actor(batch.obs)  # (B, act_dim)
         q_pi = self.policy_q(batch.obs, pi)  # (B,) Q_φ1(s, π(s))
-        assert pi.shape == batch.actions.shape and q_pi.shape == (len(pi),), (pi.shape, q_pi.shape)
-        lam = self.cfg.alpha / q_pi.abs().mean().detach()
-        bc_term = ((pi - batch.actions) ** 2).mean()
-        return -lam * q_pi.mean() + bc_term, {"losses/bc": bc_term.item(), "losses/q_lambda": lam.item()}
+        # −λ·mean Q + mean (π − a)², λ = α / mean|Q| (detached)
+        loss, bc_term = normalised_q_bc_loss(q_pi, pi, batch.actions, q_coef=self.cfg.alpha, bc_coef=1.0)
+        lam = self.cfg.alpha / q_pi.abs().mean().item()
+        return loss, {"losses/bc": bc_term.item(), "losses/q_lambda": lam}
 
     # ------------------------------------------------------------ state
     def actor_state_dict(self) -> dict[str, torch.Tensor]:
