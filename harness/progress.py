@@ -15,6 +15,8 @@ from typing import Any
 
 from ray.tune import Callback
 
+from harness.sweep_trial import tune_trial_id
+
 SHOW_DONE = 3  # finished trials listed under the running ones
 
 
@@ -43,15 +45,11 @@ class ProgressView(Callback):
         self.last_print = 0.0
 
     # -------------------------------------------------------------- Tune's hooks
-    @staticmethod
-    def _id(trial: Any) -> str:
-        return trial.config["trial"]["trial_id"]
-
     def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        self.status[self._id(trial)] = "running"
+        self.status[tune_trial_id(trial)] = "running"
 
     def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info: Any) -> None:
-        tid = self._id(trial)
+        tid = tune_trial_id(trial)
         self.status[tid] = "running"
         if "step" in result:
             self.step[tid] = int(result["step"])
@@ -59,20 +57,20 @@ class ProgressView(Callback):
             self.returns[tid] = float(result["eval/return_mean"])
 
     def on_trial_recover(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        tid = self._id(trial)
+        tid = tune_trial_id(trial)
         self.retries[tid] = self.retries.get(tid, 0) + 1
         self.status[tid] = "retrying"
         self.print_table(force=True)
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        tid = self._id(trial)
+        tid = tune_trial_id(trial)
         self.status[tid] = "done"
         self.step[tid] = self.steps[tid]
         self.finished_order.append(tid)
         self.print_table(force=True)
 
     def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        self.status[self._id(trial)] = "failed"
+        self.status[tune_trial_id(trial)] = "failed"
         self.print_table(force=True)
 
     def on_step_end(self, iteration: int, trials: list, **info: Any) -> None:

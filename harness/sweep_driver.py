@@ -36,7 +36,7 @@ from urllib.parse import urlparse
 from harness.envs import HarnessError, get_task
 from harness.files import atomic_write_bytes
 from harness.sweep import SweepError, Trial, effective_budget, expand, load_sweep, select
-from harness.sweep_trial import is_finished, run_trial, trial_dir
+from harness.sweep_trial import is_finished, run_trial, trial_dir, tune_trial_id
 from harness.trainer import read_status
 
 SWEEP_FILE = "sweep.json"
@@ -135,10 +135,6 @@ def hardware() -> dict[str, Any]:
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def _trial_name(trial: Any) -> str:
-    return trial.config["trial"]["trial_id"]
 
 
 # ---------------------------------------------------------------------- the launch
@@ -348,7 +344,7 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
         trainable,
         param_space={"trial": tune.grid_search([t.to_dict() for t in pending]), "settings": settings},
         tune_config=tune.TuneConfig(max_concurrent_trials=options.max_concurrent, reuse_actors=True,
-                                    trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
+                                    trial_name_creator=tune_trial_id, trial_dirname_creator=tune_trial_id),
         run_config=tune.RunConfig(
             name=f"launch-{datetime.now().strftime('%Y%m%d-%H%M%S')}",
             storage_path=str(sweep_dir / RAY_DIR),

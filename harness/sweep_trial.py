@@ -32,6 +32,11 @@ class InjectedFailure(RuntimeError):
     """Raised by the test-only failure hook."""
 
 
+def tune_trial_id(trial: Any) -> str:
+    """Our trial id of a Ray Tune trial (its name, folder and progress line)."""
+    return trial.config["trial"]["trial_id"]
+
+
 def trial_dir(sweep_dir: Path | str, trial_id: str) -> Path:
     return Path(sweep_dir) / "trials" / trial_id
 
