@@ -80,25 +80,25 @@ def rollout(actor: Any, task: TaskSpec, episodes: int, seed: int, source: str) -
     """``episodes`` deterministic episodes of ``actor`` (an ``algorithms.networks.Actor``)."""
     import torch
 
-    from harness.envs import make_env
+    from harness.envs import make_env, run_episode
 
     env = make_env(task)
     parts: dict[str, list] = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminals", "index")}
     returns, lengths = [], []
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
     try:
         for k in range(episodes):
-            episode_seed = int(np.random.SeedSequence([seed, ROLLOUT_SEED_SALT, k]).generate_state(1)[0])
-            obs, _ = env.reset(seed=episode_seed)
-            total, steps, done = 0.0, 0, False
-            while not done:
-                with torch.no_grad():
-                    action = actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-                next_obs, reward, terminated, truncated, _ = env.step(action)
+            def record(obs, action, reward, next_obs, terminated, k=k) -> None:
                 for key, value in (("obs", obs), ("actions", action), ("rewards", reward),
                                    ("next_obs", next_obs), ("terminals", terminated), ("index", k)):
                     parts[key].append(value)
-                total, steps, obs = total + float(reward), steps + 1, next_obs
-                done = terminated or truncated
+
+            episode_seed = int(np.random.SeedSequence([seed, ROLLOUT_SEED_SALT, k]).generate_state(1)[0])
+            total, steps = run_episode(env, policy, episode_seed, record)
             returns.append(total)
             lengths.append(steps)
     finally:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -59,3 +60,23 @@ def make_env(task: TaskSpec) -> gym.Env:
     import gymnasium as gym  # here, not at the top: reports read TASKS without gymnasium
 
     return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, **task.make_kwargs)
+
+
+def run_episode(
+    env: gym.Env,
+    policy: Callable[[Any], Any],
+    seed: int,
+    on_step: Callable[[Any, Any, float, Any, bool], None] | None = None,
+) -> tuple[float, int]:
+    """One episode from ``env.reset(seed=seed)`` to termination or truncation; returns its
+    return and length. ``on_step(obs, action, reward, next_obs, terminated)`` sees every step."""
+    obs, _ = env.reset(seed=seed)
+    total, steps, done = 0.0, 0, False
+    while not done:
+        action = policy(obs)
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        if on_step is not None:
+            on_step(obs, action, float(reward), next_obs, bool(terminated))
+        total, steps, obs = total + float(reward), steps + 1, next_obs
+        done = terminated or truncated
+    return total, steps

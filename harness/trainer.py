@@ -37,7 +37,7 @@ from tqdm import tqdm
 from algorithms.base import Algorithm, Demonstrations, Transition
 from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
 from harness.demo_store import ensure_demos
-from harness.envs import HarnessError, get_task, make_env
+from harness.envs import HarnessError, get_task, make_env, run_episode
 from harness.files import atomic_torch_save, atomic_write_bytes
 from harness.registry import get_algo
 
@@ -254,17 +254,13 @@ class Trainer:
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, sps: float) -> dict[str, Any]:
-        returns = []
-        for episode in range(self.run.eval_episodes):
-            obs, _ = self.eval_env.reset(seed=eval_seed(self.run.seed, self.evaluations, episode))
-            total, done = 0.0, False
-            while not done:
-                obs, reward, terminated, truncated, _ = self.eval_env.step(
-                    self.algo.act(obs, explore=False)
-                )
-                total += float(reward)
-                done = terminated or truncated
-            returns.append(total)
+        def policy(obs: np.ndarray) -> np.ndarray:
+            return self.algo.act(obs, explore=False)
+
+        returns = [
+            run_episode(self.eval_env, policy, eval_seed(self.run.seed, self.evaluations, episode))[0]
+            for episode in range(self.run.eval_episodes)
+        ]
         self.evaluations += 1
         self.last_eval_return = float(np.mean(returns))
         row: dict[str, Any] = {

@@ -135,15 +135,8 @@ def test_checkpoint_loads_without_pickle(tmp_path, demos_dir):
 def random_policy_return(episodes: int = 5) -> float:
     env = envs.make_env(envs.TASKS["Hopper-v5"])
     env.action_space.seed(0)
-    total = 0.0
-    for k in range(episodes):
-        env.reset(seed=k)
-        done = False
-        while not done:
-            _, reward, terminated, truncated, _ = env.step(env.action_space.sample())
-            total += float(reward)
-            done = terminated or truncated
-    return total / episodes
+    returns = [envs.run_episode(env, lambda _: env.action_space.sample(), seed=k)[0] for k in range(episodes)]
+    return sum(returns) / episodes
 
 
 @pytest.mark.slow
