@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import http.client
-import os
-import tempfile
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -22,6 +20,7 @@ from pathlib import Path
 
 from harness.demo_sources import DemoSource, resolve_base_url
 from harness.envs import HarnessError
+from harness.files import atomic_output
 
 TIMEOUT_S = 30.0
 CHUNK = 1 << 16
@@ -59,43 +58,33 @@ def check_base_url(base_url: str) -> None:
 def download_verified(url: str, dest: Path, sha256: str, size: int) -> None:
     """Download ``url`` to ``dest`` atomically, keeping it only if it has ``size`` bytes and
     the SHA-256 ``sha256``."""
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent)
-    tmp = Path(tmp_name)
-    try:
-        digest, received = hashlib.sha256(), 0
-        with os.fdopen(fd, "wb") as out:
-            try:
-                with urllib.request.urlopen(url, timeout=TIMEOUT_S) as response:
-                    declared = response.headers.get("Content-Length")
-                    if declared is not None and declared.isdigit() and int(declared) != size:
-                        raise FetchError(f"{url}: the server offers {int(declared)} bytes, expected {size}")
-                    while block := response.read(CHUNK):
-                        received += len(block)
-                        if received > size:
-                            raise FetchError(f"{url}: the response is longer than the expected {size} bytes")
-                        digest.update(block)
-                        out.write(block)
-            except urllib.error.HTTPError as e:
-                raise FetchError(f"cannot download {url}: HTTP {e.code} {e.reason}") from e
-            except urllib.error.URLError as e:
-                raise FetchError(f"cannot reach {url}: {e.reason}") from e
-            except http.client.IncompleteRead as e:
-                raise FetchError(f"download of {url} was cut off after {received + len(e.partial)} "
-                                 f"of {size} bytes") from e
-            except (OSError, http.client.HTTPException) as e:
-                raise FetchError(f"download of {url} failed after {received} bytes: {e}") from e
-            if received != size:
-                raise FetchError(f"download of {url} was cut off after {received} of {size} bytes")
-            if digest.hexdigest() != sha256:
-                raise FetchError(f"{url}: SHA-256 {digest.hexdigest()} is not the expected {sha256}; "
-                                 "the file was not kept")
-            out.flush()
-            os.fsync(out.fileno())
-        tmp.chmod(0o644)  # mkstemp makes it 0600
-        os.replace(tmp, dest)
-    finally:
-        tmp.unlink(missing_ok=True)
+    digest, received = hashlib.sha256(), 0
+    with atomic_output(dest) as out:  # nothing is left behind unless every check passes
+        try:
+            with urllib.request.urlopen(url, timeout=TIMEOUT_S) as response:
+                declared = response.headers.get("Content-Length")
+                if declared is not None and declared.isdigit() and int(declared) != size:
+                    raise FetchError(f"{url}: the server offers {int(declared)} bytes, expected {size}")
+                while block := response.read(CHUNK):
+                    received += len(block)
+                    if received > size:
+                        raise FetchError(f"{url}: the response is longer than the expected {size} bytes")
+                    digest.update(block)
+                    out.write(block)
+        except urllib.error.HTTPError as e:
+            raise FetchError(f"cannot download {url}: HTTP {e.code} {e.reason}") from e
+        except urllib.error.URLError as e:
+            raise FetchError(f"cannot reach {url}: {e.reason}") from e
+        except http.client.IncompleteRead as e:
+            raise FetchError(f"download of {url} was cut off after {received + len(e.partial)} "
+                             f"of {size} bytes") from e
+        except (OSError, http.client.HTTPException) as e:
+            raise FetchError(f"download of {url} failed after {received} bytes: {e}") from e
+        if received != size:
+            raise FetchError(f"download of {url} was cut off after {received} of {size} bytes")
+        if digest.hexdigest() != sha256:
+            raise FetchError(f"{url}: SHA-256 {digest.hexdigest()} is not the expected {sha256}; "
+                             "the file was not kept")
 
 
 def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = None) -> FetchResult:
