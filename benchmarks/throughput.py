@@ -96,6 +96,7 @@ def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int) -> float:
 
 def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, threads: int) -> float:
     torch.set_num_threads(threads)
+    torch.set_flush_denormal(True)  # as the trainer does
     task = get_task("Hopper-v5")
     entry = ALGORITHMS[algo_name]
     base = entry.make_config(task, {})

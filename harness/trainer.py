@@ -121,6 +121,10 @@ class Trainer:
         self.on_evaluation = on_evaluation
         self.on_checkpoint = on_checkpoint
         torch.set_num_threads(run.threads)
+        # Adam's second moments of tiny gradients become denormal floats, which x86 CPUs handle
+        # far slower than normal ones; flushing them to zero made the default step ~4% faster
+        # (BENCHMARKS.md). Every run does it, so runs stay reproducible and resumable.
+        torch.set_flush_denormal(True)
         self.env = make_env(self.task)
         self.eval_env = make_env(self.task)
         act_limit = float(self.env.action_space.high[0])
