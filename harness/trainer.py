@@ -93,6 +93,11 @@ class MetricsLog:
             self._rewrite(self.header, self.read()[:rows])
 
 
+def first_line(error: Exception) -> str:
+    """An exception's message cut to one line (torch's load errors run to several)."""
+    return (str(error).strip().splitlines() or [type(error).__name__])[0]
+
+
 def eval_seed(seed: int, evaluation: int, episode: int) -> int:
     """Evaluation episodes get their own seeds, independent of the training stream."""
     return int(np.random.SeedSequence([seed, evaluation, episode]).generate_state(1)[0])
@@ -238,14 +243,14 @@ class Trainer:
         bar.update(self.step - bar.n)
         now = time.perf_counter()
         self.wall_time += now - started
-        last = self.metrics.read()[-1:] or [{}]
-        if str(last[0].get("step")) != str(self.step):
-            self.evaluate(sps=segment_steps / max(now - segment_start, 1e-9))
+        rows = self.metrics.read()
+        evaluated_here = rows and rows[-1]["step"] == str(self.step)  # the last episode ended on it
+        final = rows[-1] if evaluated_here else self.evaluate(sps=segment_steps / max(now - segment_start, 1e-9))
         bar.set_postfix(self.postfix())
         bar.close()
         atomic_torch_save(self.algo.actor_state_dict(), self.run_dir / ACTOR_FILE)
         write_status(self.run_dir, "finished", self.step)
-        return self.metrics.read()[-1]
+        return final
 
     def postfix(self) -> dict[str, str]:
         stats = self.algo.stats()
@@ -316,8 +321,7 @@ class Trainer:
         try:
             state = torch.load(path, weights_only=True)  # never unpickles arbitrary objects
         except Exception as e:
-            reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
-            raise HarnessError(f"checkpoint {path} cannot be read: {reason}") from e
+            raise HarnessError(f"checkpoint {path} cannot be read: {first_line(e)}") from e
         try:
             self.algo.load_state_dict(state["algo"])
             loop = state["loop"]
@@ -331,8 +335,7 @@ class Trainer:
             metric_rows = int(loop["metric_rows"])
             env_rng = state["env_rng"]
         except (KeyError, RuntimeError, ValueError, TypeError) as e:
-            reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
-            raise HarnessError(f"checkpoint {path} does not fit this run's config: {reason}") from e
+            raise HarnessError(f"checkpoint {path} does not fit this run's config: {first_line(e)}") from e
         self.metrics.truncate(metric_rows)
         # The next checkpoint comes at the same boundary as in an uninterrupted run.
         self.next_checkpoint = self.step + self.run.checkpoint_every
