@@ -35,7 +35,8 @@ class Actor(nn.Module):
         self.act_limit = act_limit
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.act_limit * torch.tanh(self.net(obs))
+        # float32 out, also under bf16 autocast: the losses and the acting stay in float32.
+        return self.act_limit * torch.tanh(self.net(obs).float())
 
 
 CRITIC_INITS = ("authors", "linear")
@@ -115,7 +116,7 @@ class CriticEnsemble(nn.Module):
             x = layer(x, members, detach_params)
             if i < len(self.layers) - 1:
                 x = torch.relu(x)
-        return x.squeeze(-1)  # (E, B)
+        return x.squeeze(-1).float()  # (E, B), float32 also under bf16 autocast
 
 
 @torch.no_grad()

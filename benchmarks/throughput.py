@@ -1,17 +1,19 @@
 """Throughput of the training step, against the machine's compute floor.
 
     python benchmarks/throughput.py [--threads 2] [--steps 600] [--repeats 3] [--algos all]
+                                    [--precisions fp32,bf16]
 
 Prints, from one run:
 
-1. the float32 matmul rate (GFLOP/s), the compute floor;
+1. the float32 (and bfloat16) matmul rate (GFLOP/s), the compute floor;
 2. updates/s of one 10-critic ensemble update (batch 256: forward, backward, Adam) with our
    vectorized ``CriticEnsemble`` and with a straightforward Python loop over ten ``nn.Sequential``
    critics, for two hidden layers of 256 (the default) and one (the paper's text);
 3. environment steps/s of the online training step (act, env step, store, update) on Hopper-v5
    for A-SILfD at the default and paper-text networks and for every other registered algorithm
    at its defaults, measured after the random start steps so that every step trains;
-   A-SILfD's is set against the floor its FLOPs imply.
+   A-SILfD's is set against the floor its FLOPs imply; each precision of ``--precisions`` is
+   one row (bf16: the trainer's ``--precision bf16``, against the bfloat16 matmul floor).
 
 Each figure is the median of ``--repeats`` timings.
 """
@@ -19,6 +21,7 @@ Each figure is the median of ``--repeats`` timings.
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import time
 from dataclasses import replace
@@ -29,11 +32,13 @@ from torch import nn
 
 from algorithms.base import Transition
 from algorithms.networks import CriticEnsemble, mlp
+from algorithms.precision import PRECISIONS, update_precision
 from harness.demos import load_demos
 from harness.envs import get_task, make_env
 from harness.registry import ALGORITHMS
 
 OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
+CPU = torch.device("cpu")
 PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")  # skipped: online cost only
 
 
@@ -47,8 +52,8 @@ def median_rate(fn, count: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def matmul_gflops(repeats: int) -> float:
-    a, b = torch.randn(2048, 2048), torch.randn(2048, 2048)
+def matmul_gflops(repeats: int, dtype: torch.dtype = torch.float32) -> float:
+    a, b = torch.randn(2048, 2048, dtype=dtype), torch.randn(2048, 2048, dtype=dtype)
     a @ b
     rate = median_rate(lambda: a @ b, 10, repeats)
     return rate * 2 * 2048**3 / 1e9
@@ -94,7 +99,8 @@ def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int) -> float:
     return 2 * BATCH * macs
 
 
-def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, threads: int) -> float:
+def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, threads: int,
+                   precision: str = "fp32") -> float:
     torch.set_num_threads(threads)
     torch.set_flush_denormal(True)  # as the trainer does
     task = get_task("Hopper-v5")
@@ -107,7 +113,7 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
         algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=repeat)
         if algo.uses_demos:
             algo.pretrain(load_demos("expert", task))
-        loop = OnlineLoop(algo, make_env(task), seed=repeat)
+        loop = OnlineLoop(algo, make_env(task), seed=repeat, precision=precision)
         for _ in range(400):  # past the start steps: every step now acts with the policy
             loop.step()
         rates.append(median_rate(loop.step, steps, 1))
@@ -117,8 +123,8 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
 class OnlineLoop:
     """The trainer's inner loop without evaluation, logging or checkpoints."""
 
-    def __init__(self, algo, env, seed: int):
-        self.algo, self.env = algo, env
+    def __init__(self, algo, env, seed: int, precision: str = "fp32"):
+        self.algo, self.env, self.precision = algo, env, precision
         self.obs, _ = env.reset(seed=seed)
 
     def step(self) -> None:
@@ -126,7 +132,8 @@ class OnlineLoop:
         action = algo.act(obs, explore=True)
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
         algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
-        algo.update()
+        with update_precision(CPU, self.precision):
+            algo.update()
         self.obs = next_obs
         if terminated or truncated:
             algo.end_episode()
@@ -139,14 +146,20 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per repeat")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--algos", default="all", help="comma-separated, or 'all'")
+    parser.add_argument("--precisions", default="fp32", help=f"comma-separated, of {', '.join(PRECISIONS)}")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     np.random.seed(0)
 
-    floor = matmul_gflops(args.repeats)
+    precisions = args.precisions.split(",")
+    floors = {"fp32": matmul_gflops(args.repeats)}
+    if "bf16" in precisions:
+        floors["bf16"] = matmul_gflops(args.repeats, torch.bfloat16)
     print(f"torch {torch.__version__}, {args.threads} threads, median of {args.repeats}")
-    print(f"float32 2048² matmul: {floor:.0f} GFLOP/s\n")
+    for precision, rate in floors.items():
+        print(f"{precision} 2048² matmul: {rate:.0f} GFLOP/s")
+    print()
 
     print("| critic ensemble update (N=10, batch 256) | vectorized upd/s | loop upd/s | ratio |")
     print("|---|---|---|---|")
@@ -155,18 +168,19 @@ def main() -> None:
         loop = ensemble_update_rate(LoopEnsemble(hidden), args.repeats)
         print(f"| hidden {hidden} | {vec:.0f} | {loop:.0f} | {vec / loop:.2f}× |")
 
-    print("\n| algorithm (Hopper-v5) | network | env steps/s | GFLOP/step | floor steps/s | of floor |")
-    print("|---|---|---|---|---|---|")
+    print("\n| algorithm (Hopper-v5) | network | precision | env steps/s | GFLOP/step | floor steps/s | of floor |")
+    print("|---|---|---|---|---|---|---|")
     runs = [("asilfd", {}, "2×256 (default)"), ("asilfd", {"hidden": (256,)}, "1×256 (paper text)")]
     names = list(ALGORITHMS) if args.algos == "all" else args.algos.split(",")
     runs += [(name, {}, "default") for name in names if name != "asilfd"]
-    for name, overrides, label in runs:
-        rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads)
+    for (name, overrides, label), precision in itertools.product(runs, precisions):
+        rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads, precision)
         cfg = ALGORITHMS[name].make_config(get_task("Hopper-v5"), overrides)
         flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay)
         gflop = flops * cfg.utd / 1e9
-        ideal = floor / gflop
-        print(f"| {name} | {label} | {rate:.1f} | {gflop:.2f} | {ideal:.0f} | {rate / ideal:.0%} |")
+        ideal = floors[precision] / gflop
+        print(f"| {name} | {label} | {precision} | {rate:.1f} | {gflop:.2f} | {ideal:.0f} | {rate / ideal:.0%} |",
+              flush=True)
 
 
 if __name__ == "__main__":

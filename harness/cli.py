@@ -13,6 +13,7 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
+from algorithms.precision import PRECISIONS
 from harness.envs import HarnessError
 
 # name → (module, one-line help)
@@ -45,7 +46,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint-every", type=int,
                         help=f"steps between checkpoints (default {d.checkpoint_every})")
     parser.add_argument("--threads", type=int, help=f"torch CPU threads (default {d.threads})")
-    parser.add_argument("--device", help=f"torch device (default {d.device})")
+    parser.add_argument("--device", help=f"torch device: auto (cuda when available), cpu, cuda, cuda:N "
+                        f"(default {d.device})")
+    parser.add_argument("--precision", choices=PRECISIONS,
+                        help=f"precision of the updates; bf16 runs the matmuls in bfloat16 with float32 "
+                        f"weights and losses, faster on CPUs with AVX512-BF16/AMX (default {d.precision})")
     parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="algorithm parameter override, repeatable (e.g. --set ratio=0.5)")
@@ -61,7 +66,7 @@ def main_run(args: argparse.Namespace) -> int:
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
-                       "checkpoint_every", "threads", "device", "config", "out")
+                       "checkpoint_every", "threads", "device", "precision", "config", "out")
         given = [f"--{k.replace('_', '-')}" for k in run_options if getattr(args, k) is not None]
         given += ["--set"] * bool(args.set) + ["--no-fetch"] * args.no_fetch
         if given:
@@ -76,7 +81,7 @@ def main_run(args: argparse.Namespace) -> int:
         cli_values = {
             k: getattr(args, k)
             for k in ("algo", "task", "demos", "demos_dir", "seed", "steps", "eval_every",
-                      "eval_episodes", "checkpoint_every", "threads", "device")
+                      "eval_episodes", "checkpoint_every", "threads", "device", "precision")
             if getattr(args, k) is not None
         }
         if args.no_fetch:

@@ -11,6 +11,7 @@ YAML is read with ``yaml.safe_load`` only: configs are untrusted and never const
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from dataclasses import dataclass, fields
@@ -19,7 +20,11 @@ from typing import Any
 
 import yaml
 
+from algorithms.precision import PRECISIONS
 from harness.envs import HarnessError, suggest
+
+DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:\d+)?")
+DEVICE_HELP = "auto (cuda when available, else cpu), cpu, cuda or cuda:N"
 
 
 class ConfigError(HarnessError):
@@ -51,13 +56,20 @@ class RunConfig:
     """environment steps between checkpoints (written at the next episode end)"""
     threads: int = 2
     """torch CPU threads"""
-    device: str = "cpu"
-    """torch device"""
+    device: str = "auto"
+    """torch device: auto (cuda when available, else cpu), cpu, cuda or cuda:N"""
+    precision: str = "fp32"
+    """precision of the updates: fp32, or bf16 (matmuls in bfloat16; weights, optimizer state and
+    losses in float32)"""
 
     def __post_init__(self) -> None:
         for name in ("steps", "eval_every", "eval_episodes", "checkpoint_every", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.precision not in PRECISIONS:
+            raise ConfigError(f"precision {self.precision!r} is not one of {', '.join(PRECISIONS)}")
+        if not DEVICE_PATTERN.fullmatch(self.device):
+            raise ConfigError(f"device {self.device!r} is not one of {DEVICE_HELP}")
 
 
 def _coerce(value: Any, annotation: Any, key: str) -> Any:

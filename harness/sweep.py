@@ -20,6 +20,7 @@ seeds × variants, with per-algorithm parameters, step budgets and the resources
     budgets:                        # change the built-in budgets (below) key by key, or add one
       smoke: {steps: 2000}
     resources: {cpu: 1, gpu: 0}     # per trial; torch uses `cpu` threads
+    precision: fp32                 # of the updates: fp32, or bf16 (harness run --precision)
 
 Budgets set the run length, the evaluation cadence and how a reduced budget shrinks the
 parameters that are themselves budgets: ``scale`` multiplies the resolved value of every
@@ -44,6 +45,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from algorithms.precision import PRECISIONS
 from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
 from harness.envs import HarnessError, get_task, suggest
 
@@ -147,6 +149,7 @@ class Sweep:
     budgets: dict[str, Budget] = field(default_factory=dict)
     resources: Resources = Resources()
     description: str = ""
+    precision: str = "fp32"
 
 
 @dataclass(frozen=True)
@@ -182,7 +185,7 @@ class Trial:
 
 # ---------------------------------------------------------------------- reading a sweep file
 TOP_KEYS = ("name", "description", "algorithms", "tasks", "demos", "seeds", "params", "variants",
-            "budget", "budgets", "resources")
+            "budget", "budgets", "resources", "precision")
 BUDGET_KEYS = ("steps", "eval_every", "eval_episodes", "checkpoint_every", "scale", "cap", "note")
 
 
@@ -327,12 +330,16 @@ def load_sweep(name_or_path: str | Path) -> Sweep:
     if budget not in built:
         raise r.fail("budget", f"unknown budget {budget!r}.{suggest(budget, list(built))}")
 
+    precision = r.string(data.get("precision", "fp32"), "precision")
+    if precision not in PRECISIONS:
+        raise r.fail("precision", f"{precision!r} is not one of {', '.join(PRECISIONS)}")
     res = r.keys(data.get("resources") or {}, "resources", ("cpu", "gpu"))
     resources = Resources(cpu=r.integer(res.get("cpu", 1), "resources.cpu", 1),
                           gpu=r.number(res.get("gpu", 0), "resources.gpu", 0))
     sweep = Sweep(name=name, source=str(path), algorithms=algorithms, tasks=tasks, demos=demos,
                   seeds=seeds, params=params, variants=variants, budget=budget, budgets=built,
-                  resources=resources, description=r.string(data.get("description", ""), "description"))
+                  resources=resources, description=r.string(data.get("description", ""), "description"),
+                  precision=precision)
     # Every parameter must exist for every algorithm it reaches: resolve the whole grid once.
     expand(sweep, budget)
     return sweep
@@ -493,7 +500,7 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
                 algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
                 eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,
                 checkpoint_every=budget.checkpoint_every, threads=sweep.resources.cpu,
-                device="cuda" if sweep.resources.gpu > 0 else "cpu",
+                device="cuda" if sweep.resources.gpu > 0 else "cpu", precision=sweep.precision,
             )
             trials.append(Trial(tid, algo, task, demos, seed, variant.name, _plain(overrides), run))
     unused = [p for p in (*budget.scale, *budget.cap) if p not in used_patterns]

@@ -35,8 +35,10 @@ import torch
 from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, Transition
+from algorithms.precision import update_precision
 from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
 from harness.demo_store import ensure_demos
+from harness.device import resolve_device
 from harness.envs import HarnessError, get_task, make_env, run_episode
 from harness.files import atomic_torch_save, atomic_write_bytes
 from harness.registry import get_algo
@@ -133,8 +135,9 @@ class Trainer:
         self.env = make_env(self.task)
         self.eval_env = make_env(self.task)
         act_limit = float(self.env.action_space.high[0])
+        self.device = resolve_device(run.device)
         self.algo: Algorithm = self.entry.cls(
-            self.task.obs_dim, self.task.act_dim, act_limit, params, run.seed, run.device
+            self.task.obs_dim, self.task.act_dim, act_limit, params, run.seed, self.device
         )
         self.metrics = MetricsLog(self.run_dir / METRICS_FILE)
         # Loop state (all of it goes into the checkpoint).
@@ -195,7 +198,8 @@ class Trainer:
             if self.demos is None and self.algo.uses_demos:
                 self.demos = load_run_demos(self.run)
             try:
-                self.pretrain_metrics = self.algo.pretrain(self.demos)
+                with update_precision(self.device, self.run.precision):
+                    self.pretrain_metrics = self.algo.pretrain(self.demos)
             except ValueError as e:  # e.g. more demonstrations than the replay buffer holds
                 raise HarnessError(f"pre-training {self.run.algo} on demos {self.run.demos!r}: {e}") from e
             self.save_checkpoint()
@@ -212,7 +216,9 @@ class Trainer:
             self.step += 1
             segment_steps += 1
             episode_return += float(reward)
-            for key, value in self.algo.update().items():
+            with update_precision(self.device, self.run.precision):
+                metrics = self.algo.update()
+            for key, value in metrics.items():
                 self.loss_sums[key] = self.loss_sums.get(key, 0.0) + value
                 self.loss_counts[key] = self.loss_counts.get(key, 0) + 1
             obs = next_obs

@@ -1,0 +1,26 @@
+"""Numeric precision of the updates.
+
+``fp32``: everything in float32. ``bf16``: the networks' matrix products run in bfloat16 under
+``torch.autocast`` while the weights, the optimizers' state, the losses and the TD targets stay in
+float32 (the networks cast their outputs back to float32). On CPUs with AVX512-BF16 or AMX the
+matrix products are several times faster in bfloat16 (BENCHMARKS.md), and the ten-critic update
+is bound by them. Acting and evaluation always run in float32.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import torch
+
+PRECISIONS = ("fp32", "bf16")  # configs validate against this without importing torch
+
+
+def update_precision(device: torch.device, precision: str) -> torch.autocast:
+    """The context every update (online and pre-training) runs in."""
+    import torch
+
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision {precision!r} is not one of {PRECISIONS}")
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")

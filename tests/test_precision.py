@@ -1,0 +1,99 @@
+"""Update precision (fp32 / bf16) and the --device option."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from algorithms.asilfd import ASILfD
+from algorithms.base import Batch
+from algorithms.precision import update_precision
+from harness.cli import main
+from harness.envs import get_task
+from harness.registry import get_algo
+from harness.trainer import Trainer
+from tests.test_trainer import metrics, tiny_run, train
+
+CPU = torch.device("cpu")
+
+
+def one_batch(obs_dim: int, act_dim: int, size: int = 64) -> Batch:
+    g = torch.Generator().manual_seed(0)
+    return Batch(torch.randn(size, obs_dim, generator=g), torch.rand(size, act_dim, generator=g) * 2 - 1,
+                 torch.randn(size, generator=g), torch.randn(size, obs_dim, generator=g),
+                 (torch.rand(size, generator=g) < 0.1).float())
+
+
+def losses_and_grads(precision: str) -> tuple[dict[str, float], list[torch.Tensor]]:
+    task = get_task("Hopper-v5")
+    cfg = get_algo("asilfd").make_config(task, {})
+    algo = ASILfD(task.obs_dim, task.act_dim, 1.0, cfg, seed=0)
+    batch = one_batch(task.obs_dim, task.act_dim)
+    with update_precision(CPU, precision):
+        y = algo.td_target(batch)
+        q = algo.critics(batch.obs, batch.actions)
+        critic_loss = ((q - y) ** 2).mean()
+        actor_loss, _ = algo.actor_loss(batch)
+    assert q.dtype == y.dtype == critic_loss.dtype == actor_loss.dtype == torch.float32
+    critic_grads = torch.autograd.grad(critic_loss, list(algo.critics.parameters()))
+    actor_grads = torch.autograd.grad(actor_loss, list(algo.actor.parameters()))
+    assert all(g.dtype == torch.float32 for g in (*critic_grads, *actor_grads)), "fp32 master weights"
+    return {"critic": critic_loss.item(), "actor": actor_loss.item()}, [*critic_grads, *actor_grads]
+
+
+def test_bf16_update_matches_fp32_on_one_batch_to_bf16_accuracy():
+    fp32_losses, fp32_grads = losses_and_grads("fp32")
+    bf16_losses, bf16_grads = losses_and_grads("bf16")
+    for key in fp32_losses:
+        assert bf16_losses[key] == pytest.approx(fp32_losses[key], rel=3e-2), key
+        assert bf16_losses[key] != fp32_losses[key], "bf16 must actually change the arithmetic"
+    for a, b in zip(fp32_grads, bf16_grads):
+        cosine = torch.nn.functional.cosine_similarity(a.flatten(), b.flatten(), dim=0)
+        assert cosine > 0.98, cosine
+
+
+def test_fp32_context_changes_nothing():
+    task = get_task("Hopper-v5")
+    cfg = get_algo("asilfd").make_config(task, {})
+    batch = one_batch(task.obs_dim, task.act_dim)
+    plain = ASILfD(task.obs_dim, task.act_dim, 1.0, cfg, seed=0).critics(batch.obs, batch.actions)
+    with update_precision(CPU, "fp32"):
+        inside = ASILfD(task.obs_dim, task.act_dim, 1.0, cfg, seed=0).critics(batch.obs, batch.actions)
+    assert torch.equal(plain, inside)
+
+
+def test_bf16_runs_are_deterministic_and_resume_exactly(tmp_path, demos_dir):
+    run = tiny_run(demos_dir, steps=500, precision="bf16")
+    train(run, tmp_path / "split")
+    resumed = Trainer.resume(tmp_path / "split", steps=800, progress=False)
+    resumed.train()
+    train(replace(run, steps=800), tmp_path / "whole")
+    rows = metrics(tmp_path / "whole")
+    assert len(rows) >= 3 and metrics(tmp_path / "split") == rows
+    train(replace(run, steps=800, precision="fp32"), tmp_path / "fp32")
+    fp32_losses = [r["losses/critic"] for r in metrics(tmp_path / "fp32")]
+    assert fp32_losses != [r["losses/critic"] for r in rows], "bf16 and fp32 runs differ"
+    assert np.isfinite([float(r["eval/return_mean"]) for r in rows]).all()
+
+
+@pytest.mark.parametrize("device, message", [
+    ("tpu", "device 'tpu' is not one of auto"),
+    ("cuda:x", "device 'cuda:x' is not one of auto"),
+])
+def test_a_bad_device_is_a_one_line_error(tmp_path, capsys, device, message):
+    code = main(["run", "--device", device, "--out", str(tmp_path / "r"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the CPU-only torch build's error")
+def test_cuda_without_a_gpu_is_a_one_line_error_before_anything_is_written(tmp_path, capsys, demos_dir):
+    code = main(["run", "--device", "cuda", "--demos-dir", str(demos_dir), "--out", str(tmp_path / "r"),
+                 "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "sees no CUDA GPU; use --device cpu" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "r").exists()
