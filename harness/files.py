@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import io
 import os
 import tempfile
 from collections.abc import Iterator
@@ -39,6 +38,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 def atomic_torch_save(obj: Any, path: Path) -> None:
     import torch
 
-    buffer = io.BytesIO()
-    torch.save(obj, buffer)
-    atomic_write_bytes(path, buffer.getvalue())
+    # Streamed into the file: serialising into memory first held two more copies of a
+    # checkpoint (a full 1M-transition Ant buffer: +0.55 GiB of peak RSS, BENCHMARKS.md).
+    with atomic_output(path) as f:
+        torch.save(obj, f)
