@@ -38,7 +38,6 @@ from harness.envs import get_task, make_env
 from harness.registry import ALGORITHMS
 
 OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
-CPU = torch.device("cpu")
 PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")  # skipped: online cost only
 
 
@@ -52,10 +51,16 @@ def median_rate(fn, count: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def matmul_gflops(repeats: int, dtype: torch.dtype = torch.float32) -> float:
-    a, b = torch.randn(2048, 2048, dtype=dtype), torch.randn(2048, 2048, dtype=dtype)
-    a @ b
-    rate = median_rate(lambda: a @ b, 10, repeats)
+def matmul_gflops(repeats: int, device: torch.device, dtype: torch.dtype = torch.float32) -> float:
+    a = torch.randn(2048, 2048, dtype=dtype, device=device)
+    a @ a
+
+    def product() -> None:
+        a @ a
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+
+    rate = median_rate(product, 10, repeats)
     return rate * 2 * 2048**3 / 1e9
 
 
@@ -100,7 +105,7 @@ def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int) -> float:
 
 
 def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, threads: int,
-                   precision: str = "fp32") -> float:
+                   precision: str, device: torch.device) -> float:
     torch.set_num_threads(threads)
     torch.set_flush_denormal(True)  # as the trainer does
     task = get_task("Hopper-v5")
@@ -110,10 +115,10 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
     cfg = replace(entry.make_config(task, {**fields, **overrides}), start_steps=300)
     rates = []
     for repeat in range(repeats):
-        algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=repeat)
+        algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=repeat, device=device)
         if algo.uses_demos:
             algo.pretrain(load_demos("expert", task))
-        loop = OnlineLoop(algo, make_env(task), seed=repeat, precision=precision)
+        loop = OnlineLoop(algo, make_env(task), seed=repeat, precision=precision, device=device)
         for _ in range(400):  # past the start steps: every step now acts with the policy
             loop.step()
         rates.append(median_rate(loop.step, steps, 1))
@@ -123,8 +128,8 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
 class OnlineLoop:
     """The trainer's inner loop without evaluation, logging or checkpoints."""
 
-    def __init__(self, algo, env, seed: int, precision: str = "fp32"):
-        self.algo, self.env, self.precision = algo, env, precision
+    def __init__(self, algo, env, seed: int, precision: str, device: torch.device):
+        self.algo, self.env, self.precision, self.device = algo, env, precision, device
         self.obs, _ = env.reset(seed=seed)
 
     def step(self) -> None:
@@ -132,7 +137,7 @@ class OnlineLoop:
         action = algo.act(obs, explore=True)
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
         algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
-        with update_precision(CPU, self.precision):
+        with update_precision(self.device, self.precision):
             algo.update()
         self.obs = next_obs
         if terminated or truncated:
@@ -143,6 +148,10 @@ class OnlineLoop:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N")
+    parser.add_argument("--networks", default="default,paper",
+                        help="A-SILfD's networks to time: default (2×256) and/or paper (1×256)")
+    parser.add_argument("--no-ensemble", action="store_true", help="skip the ensemble-vs-loop table")
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per repeat")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--algos", default="all", help="comma-separated, or 'all'")
@@ -153,28 +162,32 @@ def main() -> None:
     np.random.seed(0)
 
     precisions = args.precisions.split(",")
-    floors = {"fp32": matmul_gflops(args.repeats)}
+    device = torch.device(args.device)
+    floors = {"fp32": matmul_gflops(args.repeats, device)}
     if "bf16" in precisions:
-        floors["bf16"] = matmul_gflops(args.repeats, torch.bfloat16)
-    print(f"torch {torch.__version__}, {args.threads} threads, median of {args.repeats}")
+        floors["bf16"] = matmul_gflops(args.repeats, device, torch.bfloat16)
+    print(f"torch {torch.__version__}, {device}, {args.threads} threads, median of {args.repeats}")
     for precision, rate in floors.items():
         print(f"{precision} 2048² matmul: {rate:.0f} GFLOP/s")
     print()
 
-    print("| critic ensemble update (N=10, batch 256) | vectorized upd/s | loop upd/s | ratio |")
-    print("|---|---|---|---|")
-    for hidden in ((256, 256), (256,)):
-        vec = ensemble_update_rate(CriticEnsemble(OBS, ACT, hidden, N), args.repeats)
-        loop = ensemble_update_rate(LoopEnsemble(hidden), args.repeats)
-        print(f"| hidden {hidden} | {vec:.0f} | {loop:.0f} | {vec / loop:.2f}× |")
+    if not args.no_ensemble:
+        print("| critic ensemble update (N=10, batch 256) | vectorized upd/s | loop upd/s | ratio |")
+        print("|---|---|---|---|")
+        for hidden in ((256, 256), (256,)):
+            vec = ensemble_update_rate(CriticEnsemble(OBS, ACT, hidden, N), args.repeats)
+            loop = ensemble_update_rate(LoopEnsemble(hidden), args.repeats)
+            print(f"| hidden {hidden} | {vec:.0f} | {loop:.0f} | {vec / loop:.2f}× |")
 
     print("\n| algorithm (Hopper-v5) | network | precision | env steps/s | GFLOP/step | floor steps/s | of floor |")
     print("|---|---|---|---|---|---|---|")
-    runs = [("asilfd", {}, "2×256 (default)"), ("asilfd", {"hidden": (256,)}, "1×256 (paper text)")]
+    networks = {"default": ("asilfd", {}, "2×256 (default)"),
+                "paper": ("asilfd", {"hidden": (256,)}, "1×256 (paper text)")}
+    runs = [networks[n] for n in args.networks.split(",") if n]
     names = list(ALGORITHMS) if args.algos == "all" else args.algos.split(",")
     runs += [(name, {}, "default") for name in names if name != "asilfd"]
     for (name, overrides, label), precision in itertools.product(runs, precisions):
-        rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads, precision)
+        rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads, precision, device)
         cfg = ALGORITHMS[name].make_config(get_task("Hopper-v5"), overrides)
         flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay)
         gflop = flops * cfg.utd / 1e9

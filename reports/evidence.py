@@ -1,0 +1,218 @@
+"""The committed evidence (``evidence/``) → ``RESULTS.md`` and its figures.
+
+    python -m reports.evidence [evidence] [--out RESULTS.md]
+
+Reads run directories (any folder under ``evidence/`` holding ``config.yaml`` and
+``metrics.csv``, as ``harness run`` and every sweep trial write them) and the reference curves
+of the paper authors' own code (``evidence/reference/``), and writes:
+
+- **ours against the authors' code** (Hopper-v5, expert demos, our default A-SILfD in float32):
+  each run's mean evaluation return over fixed step windows, the two groups' means with a 95%
+  bootstrap interval of their difference, a two-sided Mann-Whitney U test, and P(ours > theirs);
+- **bf16 against fp32** (our A-SILfD, one block per task): the same window statistics per
+  precision, and IQM / mean of the normalised return over the last window with stratified-bootstrap
+  intervals (``reports.stats``);
+- the learning curves behind both (mean and 95% bootstrap interval across runs at each grid step).
+
+Every number comes from the files; nothing is typed in. Grid steps: each evaluation sits at the
+grid step that scheduled it (``reports.load.grid_step``); the authors' code evaluated on its own
+cadence, so its points are binned the same way onto the 2000-step grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+from scipy.stats import mannwhitneyu
+
+from harness.envs import TASKS
+from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
+
+WINDOWS = ((10_000, 20_000), (20_000, 31_100))
+"""step windows (inclusive) over which each run's evaluation returns are averaged; the second
+ends at 31.1k so that it holds the authors' last evaluations (30.1k and 31.0k), as the
+reference README's figures do; ours end at 30k"""
+GRID = 2000
+REFERENCE_FILE = "reference/authors_code_hopper_v5_expert.csv"
+RETURN = "eval/return_mean"
+
+
+# ---------------------------------------------------------------------- loading
+def read_run(run_dir: Path) -> pd.DataFrame:
+    """One run directory → one row per evaluation, with the run's identity in every row."""
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    run, params = config["run"], config["params"]
+    metrics = pd.read_csv(run_dir / "metrics.csv")
+    hidden = "×".join(map(str, params.get("hidden", [])))
+    return pd.DataFrame({
+        "run": run_dir.name, "source": "ours", "algo": run["algo"], "task": run["task"],
+        "demos": run["demos"], "seed": int(run["seed"]), "precision": run.get("precision", "fp32"),
+        "hidden": hidden, "budget": int(run["steps"]),
+        "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
+    })
+
+
+def load_runs(root: Path) -> pd.DataFrame:
+    """Every run directory under ``root`` that has finished (it holds ``actor.pt`` or a
+    ``status.json`` saying finished; a committed copy keeps ``status.json``)."""
+    frames = []
+    for config in sorted(root.rglob("config.yaml")):
+        run_dir = config.parent
+        status = run_dir / "status.json"
+        if (run_dir / "metrics.csv").is_file() and status.is_file() and '"finished"' in status.read_text():
+            frames.append(read_run(run_dir))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def load_reference(root: Path) -> pd.DataFrame:
+    ref = pd.read_csv(root / REFERENCE_FILE)
+    return pd.DataFrame({"run": ref["run"], "source": "authors", "algo": "asilfd", "task": "Hopper-v5",
+                         "demos": "expert", "seed": ref["seed"], "precision": "fp32", "hidden": "256×256",
+                         "budget": ref.groupby("run")["step"].transform("max"),
+                         "step": ref["step"].astype(int), "return": ref["eval_return"].astype(float)})
+
+
+# ---------------------------------------------------------------------- statistics
+def window_means(frame: pd.DataFrame, lo: int, hi: int) -> pd.Series:
+    """Each run's mean evaluation return over steps ``lo``–``hi`` (runs with no point there
+    are left out)."""
+    inside = frame[frame["step"].between(lo, hi)]
+    return inside.groupby("run")["return"].mean()
+
+
+def compare(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int = 0) -> dict[str, float]:
+    """Group a against group b: means, the bootstrap 95% interval of mean(a) − mean(b) (runs
+    resampled within each group), the two-sided Mann-Whitney U p-value and P(a > b)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    rng = np.random.default_rng(seed)
+    boot = (a[rng.integers(0, len(a), (reps, len(a)))].mean(1)
+            - b[rng.integers(0, len(b), (reps, len(b)))].mean(1))
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    p_improve, p_lo, p_hi = probability_of_improvement([a], [b])
+    return {"n_a": len(a), "n_b": len(b), "mean_a": a.mean(), "mean_b": b.mean(),
+            "diff": a.mean() - b.mean(), "diff_lo": lo, "diff_hi": hi,
+            "p_mannwhitney": mannwhitneyu(a, b, alternative="two-sided").pvalue,
+            "p_improve": p_improve, "p_improve_lo": p_lo, "p_improve_hi": p_hi}
+
+
+def curve(frame: pd.DataFrame, reps: int = REPS, seed: int = 0) -> pd.DataFrame:
+    """Mean evaluation return across runs at each grid step, with a bootstrap 95% interval.
+    A run with several points in one grid cell contributes their mean."""
+    binned = frame.assign(x=(frame["step"] // GRID) * GRID).groupby(["x", "run"])["return"].mean()
+    rows = []
+    rng = np.random.default_rng(seed)
+    for x, values in binned.groupby(level="x"):
+        v = values.to_numpy()
+        boot = v[rng.integers(0, len(v), (reps, len(v)))].mean(1)
+        lo, hi = np.percentile(boot, [2.5, 97.5])
+        rows.append({"x": int(x), "runs": len(v), "mean": v.mean(), "lo": lo, "hi": hi})
+    return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------------- Markdown
+def fmt(v: float, digits: int = 0) -> str:
+    return "–" if v is None or not np.isfinite(v) else f"{v:.{digits}f}"
+
+
+def window(lo: int, hi: int) -> str:
+    return f"{lo / 1000:g}k–{hi / 1000:g}k"
+
+
+def comparison_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
+    """Two groups of runs: per-run window means, then the statistics for each window."""
+    (name_a, a), (name_b, b) = groups
+    lines = []
+    for lo, hi in WINDOWS:
+        ma, mb = window_means(a, lo, hi), window_means(b, lo, hi)
+        lines.append(f"- {window(lo, hi)}: {name_a} " + " / ".join(fmt(v) for v in ma)
+                     + f" (mean {fmt(ma.mean())}); {name_b} " + " / ".join(fmt(v) for v in mb)
+                     + f" (mean {fmt(mb.mean())})")
+    lines += ["", f"| window | runs {name_a} / {name_b} | mean {name_a} | mean {name_b} | difference [95% CI] "
+              f"| Mann-Whitney p | P({name_a} > {name_b}) [95% CI] |", "|---|---|---|---|---|---|---|"]
+    for lo, hi in WINDOWS:
+        ma, mb = window_means(a, lo, hi), window_means(b, lo, hi)
+        if len(ma) < 2 or len(mb) < 2:
+            continue
+        c = compare(ma.to_numpy(), mb.to_numpy())
+        lines.append(f"| {window(lo, hi)} | {c['n_a']} / {c['n_b']} | {fmt(c['mean_a'])} | "
+                     f"{fmt(c['mean_b'])} | {fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}] | "
+                     f"{c['p_mannwhitney']:.2f} | {c['p_improve']:.2f} [{c['p_improve_lo']:.2f}, "
+                     f"{c['p_improve_hi']:.2f}] |")
+    return lines
+
+
+def curve_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
+    curves = [(name, curve(frame).set_index("x")) for name, frame in groups]
+    steps = sorted(set().union(*(c.index for _, c in curves)))
+    lines = ["| step | " + " | ".join(f"{name} mean [95% CI] (runs)" for name, _ in curves) + " |",
+             "|---|" + "---|" * len(curves)]
+    for x in steps:
+        cells = []
+        for _, c in curves:
+            if x in c.index:
+                r = c.loc[x]
+                cells.append(f"{fmt(r['mean'])} [{fmt(r['lo'])}, {fmt(r['hi'])}] ({int(r['runs'])})")
+            else:
+                cells.append("")
+        lines.append(f"| {x // 1000}k | " + " | ".join(cells) + " |")
+    return lines
+
+
+def precision_block(runs: pd.DataFrame, task: str) -> list[str]:
+    mine = runs[(runs["task"] == task) & (runs["algo"] == "asilfd") & (runs["hidden"] == "256×256")
+                & (runs["seed"].isin((10, 20, 30)))]
+    fp32, bf16 = mine[mine["precision"] == "fp32"], mine[mine["precision"] == "bf16"]
+    if fp32.empty or bf16.empty:
+        return [f"### {task}", "", "Not run yet.", ""]
+    basic = TASKS[task].basic_reward
+    lo, hi = WINDOWS[-1]
+    lines = [f"### {task}", "", *comparison_table([("bf16", bf16), ("fp32", fp32)]), "",
+             f"Normalised return (÷ basic reward {basic:g}) averaged over {window(lo, hi)}, "
+             "stratified bootstrap over runs:", "",
+             "| precision | runs | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|"]
+    for name, frame in (("fp32", fp32), ("bf16", bf16)):
+        scores = [window_means(frame, lo, hi).to_numpy() / basic]
+        iqm = interval_estimate(scores, iqm_of)
+        mean = interval_estimate(scores, mean_of)
+        lines.append(f"| {name} | {len(scores[0])} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
+                     f"{mean[0]:.3f} [{mean[1]:.3f}, {mean[2]:.3f}] |")
+    return [*lines, "", *curve_table([("bf16", bf16), ("fp32", fp32)]), ""]
+
+
+def render(root: Path) -> str:
+    runs = load_runs(root / "check")
+    reference = load_reference(root)
+    ours = runs[(runs["task"] == "Hopper-v5") & (runs["algo"] == "asilfd") & (runs["precision"] == "fp32")
+                & (runs["hidden"] == "256×256")] if not runs.empty else runs
+    lines = ["# Results", "",
+             "Generated by `python -m reports.evidence` from the files in `evidence/`; do not edit by hand.",
+             "", "## Our A-SILfD against the authors' code (Hopper-v5, expert demos)", "",
+             f"Ours: `harness run --algo asilfd --task Hopper-v5 --demos expert --steps 30000 --threads 1` "
+             f"(float32, defaults), seeds {', '.join(map(str, sorted(ours['seed'].unique())))}. "
+             "Theirs: the runs of `evidence/reference/` (provenance there). Each run's mean evaluation return "
+             "over a window of steps:", "",
+             *comparison_table([("ours", ours), ("authors", reference)]), "",
+             *curve_table([("ours", ours), ("authors", reference)]), "",
+             "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
+    for task in ("Hopper-v5", "Walker2d-v5"):
+        lines += precision_block(runs, task)
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("root", nargs="?", type=Path, default=Path("evidence"))
+    parser.add_argument("--out", type=Path, default=Path("RESULTS.md"))
+    args = parser.parse_args(argv)
+    args.out.write_text(render(args.root))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

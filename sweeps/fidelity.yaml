@@ -1,0 +1,14 @@
+# Reproduction evidence (RESULTS.md): A-SILfD and the REDQ baselines on Hopper-v5 and
+# Walker2d-v5 with the paper's 4 expert trajectories, 100k online steps, evaluated as the paper
+# (10 episodes every 2000 steps). REDQ uses no demonstrations (demos: none).
+# Run in chunks of whole trials (`--only`), each finished trial committed under evidence/fidelity/.
+description: "Fidelity: A-SILfD, REDQ, REDQ-LfD, REDQ-BC at 100k steps, expert demos"
+algorithms: [asilfd, redq, redq_lfd, redq_bc]
+tasks: [Hopper-v5, Walker2d-v5]
+demos: [expert]
+seeds: [10, 20, 30]
+budget: fidelity
+budgets:
+  fidelity: {steps: 100000, eval_every: 2000, eval_episodes: 10, checkpoint_every: 10000,
+             note: "a fifth of the paper's budget at the paper's evaluation protocol"}
+resources: {cpu: 1, gpu: 0}
