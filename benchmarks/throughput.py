@@ -30,15 +30,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from algorithms.base import Transition
 from algorithms.networks import CriticEnsemble, mlp
-from algorithms.precision import PRECISIONS, update_precision
+from algorithms.precision import PRECISIONS
 from harness.demos import load_demos
 from harness.envs import get_task, make_env
+from harness.probe import PRETRAIN_FIELDS, OnlineLoop
 from harness.registry import ALGORITHMS
 
 OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
-PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")  # skipped: online cost only
 
 
 def median_rate(fn, count: int, repeats: int) -> float:
@@ -123,26 +122,6 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
             loop.step()
         rates.append(median_rate(loop.step, steps, 1))
     return statistics.median(rates)
-
-
-class OnlineLoop:
-    """The trainer's inner loop without evaluation, logging or checkpoints."""
-
-    def __init__(self, algo, env, seed: int, precision: str, device: torch.device):
-        self.algo, self.env, self.precision, self.device = algo, env, precision, device
-        self.obs, _ = env.reset(seed=seed)
-
-    def step(self) -> None:
-        algo, obs = self.algo, self.obs
-        action = algo.act(obs, explore=True)
-        next_obs, reward, terminated, truncated, _ = self.env.step(action)
-        algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
-        with update_precision(self.device, self.precision):
-            algo.update()
-        self.obs = next_obs
-        if terminated or truncated:
-            algo.end_episode()
-            self.obs, _ = self.env.reset()
 
 
 def main() -> None:

@@ -1,0 +1,137 @@
+"""Short measured probes of training speed, for the throughput benchmark and for
+``harness sweep --estimate``.
+
+A probe builds the algorithm exactly as a trial would (its per-task defaults and overrides, the
+trial's threads, precision and device) and times the three things a trial spends its time on:
+
+- the online step (act → env step → store → update), after the random start steps;
+- pre-training (behaviour cloning, LfD or offline steps), timed on a few hundred steps;
+- evaluation (deterministic actor + env step).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+import torch
+
+from algorithms.base import Algorithm, Demonstrations, Transition
+from algorithms.precision import update_precision
+from harness.envs import get_task, make_env
+from harness.registry import get_algo
+
+PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")
+"""config fields that count offline steps before online training"""
+
+
+class OnlineLoop:
+    """The trainer's inner loop without evaluation, logging or checkpoints."""
+
+    def __init__(self, algo: Algorithm, env: Any, seed: int, precision: str, device: torch.device):
+        self.algo, self.env, self.precision, self.device = algo, env, precision, device
+        self.obs, _ = env.reset(seed=seed)
+
+    def step(self) -> None:
+        algo, obs = self.algo, self.obs
+        action = algo.act(obs, explore=True)
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
+        with update_precision(self.device, self.precision):
+            algo.update()
+        self.obs = next_obs
+        if terminated or truncated:
+            algo.end_episode()
+            self.obs, _ = self.env.reset()
+
+
+def timed_rate(fn, count: int) -> float:
+    """Calls of ``fn`` per second over ``count`` calls."""
+    start = time.perf_counter()
+    for _ in range(count):
+        fn()
+    return count / (time.perf_counter() - start)
+
+
+def pretrain_steps(params: Any) -> int:
+    return sum(getattr(params, f) for f in PRETRAIN_FIELDS if hasattr(params, f))
+
+
+@dataclass(frozen=True)
+class Rates:
+    env_steps: float
+    """online training steps per second"""
+    pretrain_steps: float
+    """pre-training steps per second (nan for a method without pre-training)"""
+    eval_steps: float
+    """evaluation steps per second"""
+
+
+def probe(algo_name: str, task_name: str, overrides: dict[str, Any], demos: Demonstrations | None,
+          threads: int, precision: str, device: torch.device, steps: int = 300, seed: int = 0) -> Rates:
+    """Rates of one trial's configuration, measured on ``steps`` steps of each kind."""
+    torch.set_num_threads(threads)
+    torch.set_flush_denormal(True)  # as the trainer does
+    task = get_task(task_name)
+    entry = get_algo(algo_name)
+    params = entry.make_config(task, overrides)
+    env = make_env(task)
+    limit = float(env.action_space.high[0])
+    # Pre-training, shortened to `steps` of each of its phases.
+    pretrain_rate = float("nan")
+    if pretrain_steps(params) > 0:
+        short = {f.name: min(getattr(params, f.name), steps) for f in fields(params) if f.name in PRETRAIN_FIELDS}
+        algo = entry.cls(task.obs_dim, task.act_dim, limit, replace(params, **short), seed, device)
+        start = time.perf_counter()
+        with update_precision(device, precision):
+            algo.pretrain(demos)
+        pretrain_rate = pretrain_steps(replace(params, **short)) / (time.perf_counter() - start)
+    # The online step, past the random start steps so that every step acts with the policy.
+    no_pretrain = {f: 0 for f in PRETRAIN_FIELDS if hasattr(params, f)}
+    warmup = max(params.batch_size, 200) + 1
+    algo = entry.cls(task.obs_dim, task.act_dim, limit, replace(params, start_steps=warmup, **no_pretrain),
+                     seed, device)
+    if algo.uses_demos:
+        algo.pretrain(demos)
+    loop = OnlineLoop(algo, env, seed, precision, device)
+    for _ in range(warmup + 20):
+        loop.step()
+    env_rate = timed_rate(loop.step, steps)
+    # Evaluation: the deterministic actor and the environment.
+    eval_env = make_env(task)
+    state = {"obs": eval_env.reset(seed=seed)[0]}
+
+    def eval_step() -> None:
+        obs, _, terminated, truncated, _ = eval_env.step(algo.act(state["obs"], explore=False))
+        state["obs"] = eval_env.reset()[0] if terminated or truncated else obs
+
+    eval_rate = timed_rate(eval_step, steps)
+    return Rates(env_rate, pretrain_rate, eval_rate)
+
+
+def trial_seconds(rates: Rates, params: Any, steps: int, eval_every: int, eval_episodes: int,
+                  episode_length: int = 1000) -> float:
+    """Wall time of one trial at these rates (evaluation episodes taken at full length)."""
+    total = steps / rates.env_steps
+    if pretrain_steps(params) > 0:
+        total += pretrain_steps(params) / rates.pretrain_steps
+    evaluations = steps // eval_every + 1
+    return total + evaluations * eval_episodes * episode_length / rates.eval_steps
+
+
+def random_demos(task_name: str, n: int = 4000, seed: int = 0) -> Demonstrations:
+    """Stand-in demonstrations of the task's shape, for timing alone (a probe's speed does not
+    depend on what the demos hold)."""
+    task = get_task(task_name)
+    rng = np.random.default_rng(seed)
+    episodes = np.repeat(np.arange(n // 1000), 1000)[:n]
+    return Demonstrations(
+        obs=rng.standard_normal((n, task.obs_dim)).astype(np.float32),
+        actions=rng.uniform(-1, 1, (n, task.act_dim)).astype(np.float32),
+        rewards=rng.standard_normal(n).astype(np.float32),
+        next_obs=rng.standard_normal((n, task.obs_dim)).astype(np.float32),
+        terminals=np.zeros(n, bool), episode_index=episodes.astype(np.int64),
+        episode_returns=np.zeros(n // 1000), episode_lengths=np.full(n // 1000, 1000, np.int64),
+        source="random (timing only)")
