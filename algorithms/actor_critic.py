@@ -69,7 +69,7 @@ class ActorCriticConfig:
     buffer_capacity: int = 1_000_000
     """capacity of the sample replay buffer B_m"""
     critic_init: str = "authors"
-    """critic weights: 'authors' (truncated normal σ = 1/(2√in), zero bias) or 'linear' (nn.Linear's)"""
+    """critic weights: 'authors' (normal σ = 1/(2√in), zero bias) or 'linear' (nn.Linear's)"""
 
     def __post_init__(self) -> None:
         if not 1 <= self.num_target_critics <= self.num_critics:

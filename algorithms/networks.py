@@ -45,8 +45,9 @@ CRITIC_INITS = ("authors", "linear")
 class EnsembleLinear(nn.Module):
     """N independent linear layers: weight (N, in, out), bias (N, 1, out).
 
-    ``init="authors"`` (the A-SILfD authors' ensemble, ``algo/redq_td3/model.py``): weights from
-    a normal distribution truncated at ±2σ with σ = 1 / (2√in), zero biases. ``init="linear"``:
+    ``init="authors"`` (the A-SILfD authors' ensemble, ``algo/redq_td3/model.py``): weights
+    ``nn.init.trunc_normal_(w, std=σ)`` with σ = 1 / (2√in) and torch's default cut-offs at ±2
+    (absolute, not ±2σ: with σ ≤ 0.14 they never bite, so this is a plain normal), zero biases. ``init="linear"``:
     each member initialised like ``nn.Linear`` (Kaiming-uniform weights, biases uniform in
     ±1/√in), so that N = 2 reproduces TD3's two ordinary critics.
     """
@@ -59,8 +60,7 @@ class EnsembleLinear(nn.Module):
         self.bias = nn.Parameter(torch.empty(ensemble_size, 1, out_features))
         bound = 1.0 / math.sqrt(in_features)
         if init == "authors":
-            std = 0.5 * bound
-            nn.init.trunc_normal_(self.weight, std=std, a=-2 * std, b=2 * std)
+            nn.init.trunc_normal_(self.weight, std=0.5 * bound)  # cut-offs ±2, as theirs
             nn.init.zeros_(self.bias)
             return
         for member in range(ensemble_size):

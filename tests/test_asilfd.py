@@ -196,3 +196,17 @@ def test_state_dict_round_trip_continues_identically():
     ma = [a.update() for _ in range(3)]
     mb = [b.update() for _ in range(3)]
     assert ma == mb
+
+
+def test_authors_critic_init_is_a_normal_of_std_one_over_two_root_fan_in():
+    """The authors' ``trunc_normal_(w, std=σ)`` keeps torch's absolute cut-offs ±2, which never
+    bite at σ = 1/(2√in): the weights are N(0, σ²). Truncating at ±2σ instead (an earlier
+    version of ours) shrinks the std to 0.88σ."""
+    from algorithms.networks import EnsembleLinear
+
+    torch.manual_seed(0)
+    layer = EnsembleLinear(256, 256, 10, init="authors")
+    sigma = 1 / (2 * 256**0.5)
+    assert layer.weight.std().item() == pytest.approx(sigma, rel=0.02)
+    assert layer.weight.abs().max().item() > 3 * sigma, "no truncation at ±2σ"
+    assert torch.count_nonzero(layer.bias) == 0
