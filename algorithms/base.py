@@ -109,6 +109,25 @@ class Demonstrations:
         )
 
 
+class RunningMeans:
+    """Means of metrics that arrive one value at a time (losses between two evaluations, the
+    updates of a pre-training phase); ``sums`` and ``counts`` are plain dicts for checkpoints."""
+
+    def __init__(self, sums: dict[str, float] | None = None, counts: dict[str, int] | None = None):
+        self.sums: dict[str, float] = dict(sums or {})
+        self.counts: dict[str, int] = dict(counts or {})
+
+    def add(self, metrics: dict[str, float], strip_prefix: str = "") -> None:
+        for key, value in metrics.items():
+            name = key.removeprefix(strip_prefix)
+            self.sums[name] = self.sums.get(name, 0.0) + value
+            self.counts[name] = self.counts.get(name, 0) + 1
+
+    def means(self) -> dict[str, float]:
+        """Each metric's mean, by name."""
+        return {k: self.sums[k] / self.counts[k] for k in sorted(self.sums)}
+
+
 class Algorithm(ABC):
     """A learning method, driven one environment step at a time by the trainer.
 

@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from algorithms.actor_critic import ActorCritic
-from algorithms.base import Demonstrations
+from algorithms.base import Demonstrations, RunningMeans
 from algorithms.buffers import ReplayBuffer
 from algorithms.networks import Actor
 
@@ -154,16 +154,11 @@ class DemoReplayPretraining(_Pretrained):
         if demos is None:
             return {}
         add_demonstrations(self.replay, demos)
-        sums: dict[str, float] = {}
-        counts: dict[str, int] = {}
+        losses = RunningMeans()
         for _ in range(self.cfg.pretrain_steps):
-            for key, value in self.train_step(self.sample_batch()).items():
-                name = key.removeprefix("losses/")
-                sums[name] = sums.get(name, 0.0) + value
-                counts[name] = counts.get(name, 0) + 1
+            losses.add(self.train_step(self.sample_batch()), strip_prefix="losses/")
             self.pretrain_steps_done += 1
-        means = {k: sums[k] / counts[k] for k in sorted(sums)}
-        return {**means, "steps": float(self.pretrain_steps_done), "demo_transitions": float(len(demos))}
+        return {**losses.means(), "steps": float(self.pretrain_steps_done), "demo_transitions": float(len(demos))}
 
     def stats(self) -> dict[str, float]:
         return {**super().stats(), "buffer/demo_share_m": self.replay.demo_count / max(len(self.replay), 1)}

@@ -30,8 +30,9 @@ from torch import nn
 from algorithms.base import Transition
 from algorithms.networks import CriticEnsemble, mlp
 from harness.demos import load_demos
-from harness.envs import get_task, make_env
+from harness.envs import make_env
 from harness.registry import ALGORITHMS
+from harness.tasks import get_task
 
 OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
 PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")  # skipped: online cost only

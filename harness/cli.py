@@ -1,8 +1,8 @@
 """The ``harness`` command line.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``main(args)``;
-modules are imported only when their command runs, so ``harness run`` does not pay for Ray or
-MLflow at start-up.
+a module is imported only when its command is named on the command line, so ``harness run``
+does not pay for Ray or MLflow at start-up and ``harness report`` never loads torch.
 """
 
 from __future__ import annotations
@@ -13,16 +13,17 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
-from harness.envs import HarnessError
+from harness.errors import HarnessError
+from harness.rundir import METRICS_FILE, demos_tag, safe_id
 
 # name → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
     "algos": ("harness.cli", "list the algorithms with a one-line description"),
-    "sweep": ("harness.sweep", "run a named grid of trials on Ray Tune (resume with --resume)"),
+    "sweep": ("harness.sweep.cli", "run a named grid of trials on Ray Tune (resume with --resume)"),
     "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
     "report": ("harness.report", "build the PDF report of a sweep"),
-    "demos": ("harness.demos_cli", "fetch, import, list, show, generate and export demonstration sets"),
+    "demos": ("harness.demos.cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
 
 
@@ -88,9 +89,8 @@ def main_run(args: argparse.Namespace) -> int:
 
             overrides = resolve_lambda(overrides, run.task, run.steps)
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        demos_tag = Path(run.demos).stem if run.demos.endswith(".npz") else run.demos
-        demos_tag = demos_tag.replace(":", "-").replace("/", "-")  # minari:ns/name-v0
-        out = args.out or Path("runs") / f"{run.algo}_{run.task}_{demos_tag}_s{run.seed}_{stamp}"
+        run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
+        out = args.out or Path("runs") / run_id
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
     print(f"run directory: {trainer.run_dir}", file=sys.stderr)
     try:
@@ -100,7 +100,7 @@ def main_run(args: argparse.Namespace) -> int:
               f"harness run --resume {trainer.run_dir}", file=sys.stderr)
         return 130
     print(f"finished {trainer.step} steps: eval return {float(final['eval/return_mean']):.1f} "
-          f"(metrics in {trainer.run_dir / 'metrics.csv'})")
+          f"(metrics in {trainer.run_dir / METRICS_FILE})")
     return 0
 
 
@@ -113,14 +113,18 @@ def main_algos(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser, with the options of the command ``argv`` names (only its module is imported)."""
     parser = argparse.ArgumentParser(
         prog="harness",
         description="Benchmark harness for learning from few, imperfect demonstrations (A-SILfD).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    named = next((a for a in argv if not a.startswith("-")), None)
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
+        if name != named:
+            continue
         if name == "run":
             add_arguments(p)
         elif module != "harness.cli":
@@ -129,7 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
     handlers = {"run": main_run, "algos": main_algos}
     try:
         if args.command in handlers:

@@ -19,11 +19,8 @@ from typing import Any
 
 import yaml
 
-from harness.envs import HarnessError, suggest
-
-
-class ConfigError(HarnessError):
-    pass
+from harness.errors import ConfigError, suggest
+from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
 
 @dataclass(frozen=True)
@@ -41,11 +38,11 @@ class RunConfig:
     """fetch a missing demo set of the paper's from its upstream repository (--no-fetch: False)"""
     seed: int = 10
     """seed of networks, buffers, exploration and environments"""
-    steps: int = 500_000
+    steps: int = PAPER_STEPS
     """online environment steps"""
-    eval_every: int = 2000
+    eval_every: int = PAPER_EVAL_EVERY
     """environment steps between evaluations (checked at episode ends)"""
-    eval_episodes: int = 10
+    eval_episodes: int = PAPER_EVAL_EPISODES
     """deterministic-policy episodes per evaluation"""
     checkpoint_every: int = 10_000
     """environment steps between checkpoints (written at the next episode end)"""

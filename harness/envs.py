@@ -1,63 +1,18 @@
-"""The benchmark's tasks: Gymnasium MuJoCo v5 versions of the paper's four v2 tasks."""
+"""Environments of the benchmark's tasks (``harness.tasks``) and the one episode loop."""
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
+
+from harness.tasks import TaskSpec
 
 if TYPE_CHECKING:
     import gymnasium as gym
 
 
-class HarnessError(Exception):
-    """A user-facing error: printed as one line by the CLI, never with a traceback."""
-
-
-@dataclass(frozen=True)
-class TaskSpec:
-    env_id: str
-    family: str
-    """the task without version: the key of the authors' per-task settings and demo files"""
-    obs_dim: int
-    act_dim: int
-    basic_reward: float
-    """Table 1's "basic reward" threshold"""
-    demo_obs_dim: int
-    """observation columns in the paper's demo files, before the trailing time feature"""
-    max_episode_steps: int = 1000
-    make_kwargs: dict[str, Any] = field(default_factory=dict)
-
-
-TASKS: dict[str, TaskSpec] = {
-    spec.env_id: spec
-    for spec in (
-        TaskSpec("Hopper-v5", "Hopper", 11, 3, 3500.0, 11),
-        TaskSpec("Walker2d-v5", "Walker2d", 17, 6, 3400.0, 17),
-        TaskSpec("HalfCheetah-v5", "HalfCheetah", 17, 6, 6000.0, 17),
-        # v2's Ant observation carried 84 contact-force columns that were all zero; v5 without
-        # them keeps the same first 27 columns.
-        TaskSpec("Ant-v5", "Ant", 27, 8, 4600.0, 111,
-                 make_kwargs={"include_cfrc_ext_in_observation": False}),
-    )
-}
-
-
-def suggest(name: str, valid: list[str] | tuple[str, ...]) -> str:
-    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.5)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
-    return f"{hint} Valid: {', '.join(valid)}."
-
-
-def get_task(name: str) -> TaskSpec:
-    if name not in TASKS:
-        raise HarnessError(f"unknown task {name!r}.{suggest(name, list(TASKS))}")
-    return TASKS[name]
-
-
 def make_env(task: TaskSpec) -> gym.Env:
-    import gymnasium as gym  # here, not at the top: reports read TASKS without gymnasium
+    import gymnasium as gym  # here: MuJoCo's start-up is paid only when an env is made
 
     return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, **task.make_kwargs)
 

@@ -14,7 +14,8 @@ from baselines.redq_lfd import REDQLfD
 from baselines.td3 import TD3, TD3BCInit, TD3LfD
 from baselines.td3_bc import TD3BC
 from harness.config import build
-from harness.envs import HarnessError, TaskSpec, suggest
+from harness.errors import HarnessError, suggest
+from harness.tasks import TaskSpec
 
 
 @dataclass(frozen=True)

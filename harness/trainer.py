@@ -1,13 +1,6 @@
 """The training loop: environment stepping, evaluation, metrics, checkpoints, resume.
 
-A run directory holds
-
-    config.yaml     the resolved configuration: ``run`` (RunConfig) and ``params`` (the
-                    algorithm's full config); enough to reproduce the run
-    metrics.csv     one row per evaluation (columns: see ``Trainer.evaluate``)
-    checkpoint.pt   the latest checkpoint, written atomically
-    actor.pt        the final policy weights
-    status.json     {"status": "running" | "finished", "step": ...}
+The run directory's files are described in ``harness.rundir``.
 
 Checkpoints are taken at episode boundaries (before the next ``reset``), at step 0 and then at
 the first episode end after every ``checkpoint_every`` steps. At a boundary no episode is in
@@ -19,11 +12,7 @@ resumed run is the uninterrupted run, metric for metric.
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -34,68 +23,49 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from algorithms.base import Algorithm, Demonstrations, Transition
-from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
-from harness.demo_store import ensure_demos
-from harness.envs import HarnessError, get_task, make_env, run_episode
+from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
+from harness.config import RunConfig, build, read_yaml, to_dict
+from harness.demos import ensure_demos
+from harness.envs import make_env, run_episode
+from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_torch_save, atomic_write_bytes
 from harness.registry import get_algo
-
-CONFIG_FILE = "config.yaml"
-METRICS_FILE = "metrics.csv"
-CHECKPOINT_FILE = "checkpoint.pt"
-ACTOR_FILE = "actor.pt"
-STATUS_FILE = "status.json"
-NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps")  # metric columns that vary run to run
-
-
-class MetricsLog:
-    """``metrics.csv``: appended one row per evaluation. A row with a column the header lacks
-    rewrites the file with the wider header (earlier rows get blanks there)."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        self.header: list[str] = []
-        self.rows = 0
-        if path.exists():
-            with open(path, newline="") as f:
-                reader = csv.reader(f)
-                self.header = next(reader, [])
-                self.rows = sum(1 for _ in reader)
-
-    def read(self) -> list[dict[str, str]]:
-        if not self.path.exists():
-            return []
-        with open(self.path, newline="") as f:
-            return list(csv.DictReader(f))
-
-    def _rewrite(self, header: list[str], rows: list[dict[str, Any]]) -> None:
-        out = io.StringIO()
-        writer = csv.DictWriter(out, fieldnames=header, restval="")
-        writer.writeheader()
-        writer.writerows(rows)
-        atomic_write_bytes(self.path, out.getvalue().encode())
-        self.header, self.rows = header, len(rows)
-
-    def append(self, row: dict[str, Any]) -> None:
-        new_keys = [k for k in row if k not in self.header]
-        if new_keys or not self.path.exists():
-            self._rewrite(self.header + new_keys, [*self.read(), row])
-            return
-        with open(self.path, "a", newline="") as f:
-            csv.DictWriter(f, fieldnames=self.header, restval="").writerow(row)
-            f.flush()
-            os.fsync(f.fileno())
-        self.rows += 1
-
-    def truncate(self, rows: int) -> None:
-        if rows < self.rows:
-            self._rewrite(self.header, self.read()[:rows])
+from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
+from harness.tasks import get_task
 
 
 def first_line(error: Exception) -> str:
     """An exception's message cut to one line (torch's load errors run to several)."""
     return (str(error).strip().splitlines() or [type(error).__name__])[0]
+
+
+class Stopwatch:
+    """The run's training wall time (``elapsed``, carried over resumes) and its speed: steps
+    per second over each segment between two evaluations."""
+
+    def __init__(self) -> None:
+        self.elapsed = 0.0
+        self.start()
+
+    def start(self) -> None:
+        self._last = self._segment_start = time.perf_counter()
+        self._segment_steps = 0
+
+    def tick(self) -> None:
+        self._segment_steps += 1
+
+    def lap(self) -> float:
+        """Add the time since the last lap to ``elapsed``; returns the time of this lap."""
+        now = time.perf_counter()
+        self.elapsed += now - self._last
+        self._last = now
+        return now
+
+    def steps_per_second(self, now: float) -> float:
+        """Over the segment ending at ``now``; a new segment starts there."""
+        sps = self._segment_steps / max(now - self._segment_start, 1e-9)
+        self._segment_start, self._segment_steps = now, 0
+        return sps
 
 
 def eval_seed(seed: int, evaluation: int, episode: int) -> int:
@@ -143,9 +113,9 @@ class Trainer:
         self.evaluations = 0
         self.next_eval = run.eval_every
         self.next_checkpoint = 0
-        self.wall_time = 0.0
-        self.loss_sums: dict[str, float] = {}
-        self.loss_counts: dict[str, int] = {}
+        self.clock = Stopwatch()
+        self.losses = RunningMeans()
+        self.episode_return = 0.0
         self.train_returns: list[float] = []
         self.pretrain_metrics: dict[str, float] = {}
         self.last_eval_return = math.nan
@@ -190,67 +160,82 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
     def train(self) -> dict[str, Any]:
+        """Pre-train (a new run), then the online loop: act, store, update every step; at an
+        episode end, evaluate and checkpoint when they are due."""
         write_status(self.run_dir, "running", self.step)
         if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
-            if self.demos is None and self.algo.uses_demos:
-                self.demos = load_run_demos(self.run)
-            try:
-                self.pretrain_metrics = self.algo.pretrain(self.demos)
-            except ValueError as e:  # e.g. more demonstrations than the replay buffer holds
-                raise HarnessError(f"pre-training {self.run.algo} on demos {self.run.demos!r}: {e}") from e
-            self.save_checkpoint()
+            self.pretrain()
         bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
                    unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")
-        started = time.perf_counter()
-        segment_start, segment_steps = started, 0
+        self.clock.start()
         obs, _ = self.env.reset(seed=self.run.seed if self.episodes == 0 else None)
-        episode_return = 0.0
         while self.step < self.run.steps:
-            action = self.algo.act(obs, explore=True)
-            next_obs, reward, terminated, truncated, _ = self.env.step(action)
-            self.algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
-            self.step += 1
-            segment_steps += 1
-            episode_return += float(reward)
-            for key, value in self.algo.update().items():
-                self.loss_sums[key] = self.loss_sums.get(key, 0.0) + value
-                self.loss_counts[key] = self.loss_counts.get(key, 0) + 1
-            obs = next_obs
+            transition, truncated = self.act(obs)
+            self.store(transition)
+            self.update()
+            obs = transition.next_obs
             if self.step % 100 == 0:
                 bar.update(self.step - bar.n)
-            if not (terminated or truncated):
+            if not (transition.terminated or truncated):
                 continue
-            # Episode boundary: B_e admission, evaluation, checkpoint, reset.
-            self.algo.end_episode()
-            self.episodes += 1
-            self.train_returns.append(episode_return)
-            episode_return = 0.0
+            self.end_episode()
             if self.step >= self.next_eval:
-                now = time.perf_counter()
-                self.wall_time += now - started
-                started = now
-                self.evaluate(sps=segment_steps / max(now - segment_start, 1e-9))
-                segment_start, segment_steps = now, 0
-                self.next_eval += self.run.eval_every * (
-                    1 + (self.step - self.next_eval) // self.run.eval_every
-                )
+                self.scheduled_evaluation()
                 bar.set_postfix(self.postfix(), refresh=False)
             if self.step >= self.next_checkpoint:
-                self.wall_time += time.perf_counter() - started
-                started = time.perf_counter()
+                self.clock.lap()
                 self.save_checkpoint()
             obs, _ = self.env.reset()
         bar.update(self.step - bar.n)
-        now = time.perf_counter()
-        self.wall_time += now - started
+        now = self.clock.lap()
         rows = self.metrics.read()
         evaluated_here = rows and rows[-1]["step"] == str(self.step)  # the last episode ended on it
-        final = rows[-1] if evaluated_here else self.evaluate(sps=segment_steps / max(now - segment_start, 1e-9))
+        final = rows[-1] if evaluated_here else self.evaluate(sps=self.clock.steps_per_second(now))
         bar.set_postfix(self.postfix())
         bar.close()
         atomic_torch_save(self.algo.actor_state_dict(), self.run_dir / ACTOR_FILE)
         write_status(self.run_dir, "finished", self.step)
         return final
+
+    def pretrain(self) -> None:
+        """The algorithm's offline phase on the demos (a no-op for most), then checkpoint 0."""
+        if self.demos is None and self.algo.uses_demos:
+            self.demos = load_run_demos(self.run)
+        try:
+            self.pretrain_metrics = self.algo.pretrain(self.demos)
+        except ValueError as e:  # e.g. more demonstrations than the replay buffer holds
+            raise HarnessError(f"pre-training {self.run.algo} on demos {self.run.demos!r}: {e}") from e
+        self.save_checkpoint()
+
+    def act(self, obs: np.ndarray) -> tuple[Transition, bool]:
+        """One exploring step in the environment: its transition, and whether it truncated."""
+        action = self.algo.act(obs, explore=True)
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        self.step += 1
+        self.clock.tick()
+        return Transition(obs, action, float(reward), next_obs, bool(terminated)), bool(truncated)
+
+    def store(self, transition: Transition) -> None:
+        self.algo.observe(transition)
+        self.episode_return += transition.reward
+
+    def update(self) -> None:
+        """The algorithm's gradient steps for this environment step; losses are averaged per evaluation."""
+        self.losses.add(self.algo.update())
+
+    def end_episode(self) -> None:
+        """The episode boundary: B_e admission (A-SILfD) and the training-return log."""
+        self.algo.end_episode()
+        self.episodes += 1
+        self.train_returns.append(self.episode_return)
+        self.episode_return = 0.0
+
+    def scheduled_evaluation(self) -> None:
+        """The evaluation due since ``next_eval``; the next falls on the following multiple of
+        ``eval_every`` (one, however many were passed during a long episode)."""
+        now = self.clock.lap()
+        self.evaluate(sps=self.clock.steps_per_second(now))
+        self.next_eval += self.run.eval_every * (1 + (self.step - self.next_eval) // self.run.eval_every)
 
     def postfix(self) -> dict[str, str]:
         stats = self.algo.stats()
@@ -278,13 +263,13 @@ class Trainer:
             "eval/return_mean": self.last_eval_return,
             "eval/return_std": float(np.std(returns)),
             "charts/train_return": float(np.mean(self.train_returns)) if self.train_returns else math.nan,
-            **{k: self.loss_sums[k] / self.loss_counts[k] for k in sorted(self.loss_sums)},
+            **self.losses.means(),
             **self.algo.stats(),
             **{f"pretrain/{k}": v for k, v in self.pretrain_metrics.items()},
-            "charts/wall_time": self.wall_time,
+            "charts/wall_time": self.clock.elapsed,
             "charts/sps": sps,
         }
-        self.loss_sums, self.loss_counts, self.train_returns = {}, {}, []
+        self.losses, self.train_returns = RunningMeans(), []
         self.metrics.append(row)
         if self.on_evaluation is not None:
             self.on_evaluation(row)
@@ -300,9 +285,9 @@ class Trainer:
                 "episodes": self.episodes,
                 "evaluations": self.evaluations,
                 "next_eval": self.next_eval,
-                "wall_time": self.wall_time,
-                "loss_sums": dict(self.loss_sums),
-                "loss_counts": dict(self.loss_counts),
+                "wall_time": self.clock.elapsed,
+                "loss_sums": dict(self.losses.sums),
+                "loss_counts": dict(self.losses.counts),
                 "train_returns": list(self.train_returns),
                 "pretrain_metrics": dict(self.pretrain_metrics),
                 "last_eval_return": self.last_eval_return,
@@ -327,8 +312,8 @@ class Trainer:
             loop = state["loop"]
             self.step, self.episodes = int(loop["step"]), int(loop["episodes"])
             self.evaluations, self.next_eval = int(loop["evaluations"]), int(loop["next_eval"])
-            self.wall_time = float(loop["wall_time"])
-            self.loss_sums, self.loss_counts = dict(loop["loss_sums"]), dict(loop["loss_counts"])
+            self.clock.elapsed = float(loop["wall_time"])
+            self.losses = RunningMeans(loop["loss_sums"], loop["loss_counts"])
             self.train_returns = list(loop["train_returns"])
             self.pretrain_metrics = dict(loop["pretrain_metrics"])
             self.last_eval_return = float(loop["last_eval_return"])
@@ -346,7 +331,7 @@ class Trainer:
 
 def load_run_demos(run: RunConfig) -> Demonstrations | None:
     """The run's demonstrations (``demos: none`` gives None); a missing set of the paper's is
-    fetched first unless ``run.fetch_demos`` is off (``harness.demo_store.ensure_demos``)."""
+    fetched first unless ``run.fetch_demos`` is off (``harness.demos.ensure_demos``)."""
     if run.demos == "none":
         return None
     demos_dir = Path(run.demos_dir) if run.demos_dir else None
@@ -372,13 +357,3 @@ def read_run_config(run_dir: Path) -> tuple[RunConfig, Any]:
     run = build(RunConfig, data["run"], where=str(config))
     params = build(get_algo(run.algo).cls.Config, data["params"], where=f"{config} params")
     return run, params
-
-
-def write_status(run_dir: Path, status: str, step: int) -> None:
-    text = json.dumps({"status": status, "step": step})
-    atomic_write_bytes(run_dir / STATUS_FILE, text.encode())
-
-
-def read_status(run_dir: Path) -> dict[str, Any]:
-    path = Path(run_dir) / STATUS_FILE
-    return json.loads(path.read_text()) if path.exists() else {"status": "new", "step": 0}

@@ -33,18 +33,23 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from algorithms.schedules import SCHEDULES
-from harness.config import ConfigError, RunConfig, parse_overrides, read_yaml
-from harness.envs import HarnessError
+from harness.config import RunConfig, parse_overrides, read_yaml
+from harness.errors import ConfigError, HarnessError
+from harness.files import atomic_write_bytes
+from harness.rundir import CONFIG_FILE
+from harness.sweep.budgets import builtin_budget, scale_params
+from harness.tasks import PAPER_STEPS, get_task
 
 TUNED_DIR_ENV = "HARNESS_TUNED_DIR"
 TIME_KEYS = ("lambda_interval", "lambda_horizon")
 """tuned parameters measured in environment steps: rescaled to the run's budget"""
-AUTHORS_INTERVAL = 1000  # the step schedule's interval in the authors' code, at 500k steps
+AUTHORS_INTERVAL = 1000  # the step schedule's interval in the authors' code, at PAPER_STEPS
 STUDY_DB = "optuna.db"
 STUDY_NAME = "lambda"
 
@@ -104,7 +109,7 @@ def suggest_lambda(trial: Any, steps: int) -> dict[str, Any]:
     params["lambda_min"] = lambda0 * trial.suggest_float("lambda_min_fraction", 0.0, 0.5)
     if schedule == "step":
         params["lambda_decrement"] = trial.suggest_float("lambda_decrement", 1e-3, 0.1, log=True)
-        params["lambda_interval"] = max(1, round(AUTHORS_INTERVAL * steps / 500_000))
+        params["lambda_interval"] = max(1, round(AUTHORS_INTERVAL * steps / PAPER_STEPS))
     else:
         params["lambda_horizon"] = trial.suggest_int("lambda_horizon", max(1, steps // 20), max(1, steps), log=True)
     return params
@@ -115,37 +120,71 @@ def normalised_auc(returns: list[float], basic_reward: float) -> float:
     return sum(r / basic_reward for r in returns) / len(returns) if returns else 0.0
 
 
+@dataclass
+class TuneOptions:
+    """``harness tune lambda``'s options (as ``SweepOptions`` are ``harness sweep``'s)."""
+
+    task: str
+    """task, e.g. Hopper-v5"""
+    trials: int = 20
+    """trials to finish (completed or pruned)"""
+    budget: str = "short"
+    """built-in budget of each trial (smoke, short, paper)"""
+    steps: int | None = None
+    """steps of each trial instead of the budget's"""
+    eval_every: int | None = None
+    """steps between evaluations instead of the budget's"""
+    eval_episodes: int | None = None
+    """episodes per evaluation instead of the budget's"""
+    demos: str = "expert"
+    """demo set of every trial"""
+    demos_dir: str | None = None
+    """directory of demo sets"""
+    seed: int = 10
+    """seed of every trial and of the sampler"""
+    threads: int | None = None
+    """torch threads (None: all cores)"""
+    fixed: list[str] = field(default_factory=list)
+    """``KEY=VALUE`` A-SILfD parameters fixed for every trial"""
+    storage: str = "results"
+    """results root"""
+    out: str | None = None
+    """where the best parameters go (None: ``tuned_file(task)``)"""
+    resume: bool = False
+    """continue the study in ``storage``"""
+
+
 class Tuning:
     """One study: its directory, its fixed settings, and the trial runner."""
 
-    def __init__(self, args: argparse.Namespace):
-        from harness.envs import get_task
+    def __init__(self, options: TuneOptions):
+        # The registry imports torch: `harness run --set lambda=tuned` reads tuned files without it.
         from harness.registry import get_algo
-        from harness.sweep import builtin_budget, scale_params
 
-        self.task = get_task(args.task)
-        budget = builtin_budget(args.budget, args.steps)
+        self.task = get_task(options.task)
+        budget = builtin_budget(options.budget, options.steps)
         steps = budget.steps
-        self.budget_name = args.budget
+        self.budget_name = options.budget
         self.run = RunConfig(
-            algo="asilfd", task=self.task.env_id, demos=args.demos,
-            demos_dir=str(Path(args.demos_dir).resolve()) if args.demos_dir else None, seed=args.seed,
-            steps=steps, eval_every=min(args.eval_every or budget.eval_every, steps),
-            eval_episodes=args.eval_episodes or budget.eval_episodes,
-            checkpoint_every=budget.checkpoint_every, threads=args.threads or os.cpu_count() or 1,
+            algo="asilfd", task=self.task.env_id, demos=options.demos,
+            demos_dir=str(Path(options.demos_dir).resolve()) if options.demos_dir else None, seed=options.seed,
+            steps=steps, eval_every=min(options.eval_every or budget.eval_every, steps),
+            eval_episodes=options.eval_episodes or budget.eval_episodes,
+            checkpoint_every=budget.checkpoint_every, threads=options.threads or os.cpu_count() or 1,
         )
-        fixed = parse_overrides(args.set)
+        fixed = parse_overrides(options.fixed)
         bad = [k for k in fixed if k.startswith("lambda")]
         if bad:
             raise HarnessError(f"--set {bad[0]}: the λ parameters are what is tuned")
         entry = get_algo("asilfd")
         self.fixed = {**fixed, **scale_params(entry.make_config(self.task, fixed), budget)}
         entry.make_config(self.task, self.fixed)  # unknown or invalid --set keys fail here
-        self.dir = Path(args.storage).expanduser().resolve() / f"tune_lambda_{self.task.env_id}"
+        self.dir = Path(options.storage).expanduser().resolve() / f"tune_lambda_{self.task.env_id}"
         self.storage_url = f"sqlite:///{self.dir / STUDY_DB}"
-        self.out = Path(args.out) if args.out else tuned_file(self.task.env_id)
-        self.settings = {"task": self.task.env_id, "demos": args.demos, "seed": args.seed,
-                         "budget": args.budget, "steps": steps, "fixed": self.fixed}
+        self.storage: Any = None  # the study's Optuna storage, opened by `study`
+        self.out = Path(options.out) if options.out else tuned_file(self.task.env_id)
+        self.settings = {"task": self.task.env_id, "demos": options.demos, "seed": options.seed,
+                         "budget": options.budget, "steps": steps, "fixed": self.fixed}
 
     def study(self, resume: bool) -> Any:
         import optuna
@@ -158,8 +197,10 @@ class Tuning:
             raise HarnessError(f"nothing to resume: {self.dir / STUDY_DB} does not exist")
         self.dir.mkdir(parents=True, exist_ok=True)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
+        # Our own handle on the storage: its public methods map trial numbers to trial ids.
+        self.storage = optuna.storages.RDBStorage(self.storage_url)
         study = optuna.create_study(
-            study_name=STUDY_NAME, storage=self.storage_url, direction="maximize", load_if_exists=True,
+            study_name=STUDY_NAME, storage=self.storage, direction="maximize", load_if_exists=True,
             sampler=optuna.samplers.TPESampler(seed=self.run.seed),
             pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=1),
         )
@@ -176,12 +217,12 @@ class Tuning:
         """Train one trial (or continue its run directory) and return its normalised AUC."""
         import optuna
 
-        from harness.trainer import CONFIG_FILE, Trainer
+        from harness.trainer import Trainer  # torch: only when a trial trains
 
         params = suggest_lambda(trial, self.run.steps)
         trial.set_user_attr("params", params)
         run_dir = self.dir / "trials" / str(trial.number)
-        reported = set(trial.storage.get_trial(trial._trial_id).intermediate_values)
+        reported = set(self.storage.get_trial(self.trial_id(trial.number)).intermediate_values)
         returns: list[float] = []
 
         def on_evaluation(row: dict[str, Any]) -> None:
@@ -203,11 +244,14 @@ class Tuning:
         trainer.train()
         return normalised_auc(returns, self.task.basic_reward)
 
+    def trial_id(self, number: int) -> int:
+        """The storage's id of the study's trial ``number``."""
+        study_id = self.storage.get_study_id_from_name(STUDY_NAME)
+        return self.storage.get_trial_id_from_study_id_trial_number(study_id, number)
+
     def write_best(self, study: Any) -> Path | None:
         import optuna
         import yaml
-
-        from harness.files import atomic_write_bytes
 
         done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
         if not done:
@@ -230,12 +274,12 @@ def _short(params: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
 
 
-def tune_lambda(args: argparse.Namespace) -> int:
+def tune_lambda(options: TuneOptions) -> int:
     import optuna
     from optuna.trial import TrialState
 
-    tuning = Tuning(args)
-    study = tuning.study(args.resume)
+    tuning = Tuning(options)
+    study = tuning.study(options.resume)
     finished = (TrialState.COMPLETE, TrialState.PRUNED)
     print(f"tuning λ on {tuning.task.env_id}: study {tuning.storage_url}, {tuning.run.steps} steps a trial "
           f"(budget {tuning.budget_name})", file=sys.stderr)
@@ -261,12 +305,12 @@ def tune_lambda(args: argparse.Namespace) -> int:
     try:
         # A trial that was running when the last process died continues from its checkpoint.
         for frozen in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-            run_one(optuna.Trial(study, frozen._trial_id), resumed=True)
-        while len(study.get_trials(deepcopy=False, states=finished)) < args.trials:
+            run_one(optuna.Trial(study, tuning.trial_id(frozen.number)), resumed=True)
+        while len(study.get_trials(deepcopy=False, states=finished)) < options.trials:
             run_one(study.ask(), resumed=False)
     except KeyboardInterrupt:
         print(f"\ninterrupted; continue with: harness tune lambda --task {tuning.task.env_id} --resume "
-              f"--storage {args.storage} (and the same options)", file=sys.stderr)
+              f"--storage {options.storage} (and the same options)", file=sys.stderr)
         return 130
     path = tuning.write_best(study)
     if path is None:
@@ -302,4 +346,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     if args.trials < 1:
         raise HarnessError(f"--trials must be at least 1, got {args.trials}")
-    return tune_lambda(args)
+    options = TuneOptions(
+        task=args.task, trials=args.trials, budget=args.budget, steps=args.steps, eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes, demos=args.demos, demos_dir=args.demos_dir, seed=args.seed,
+        threads=args.threads, fixed=args.set, storage=args.storage, out=args.out, resume=args.resume,
+    )
+    return tune_lambda(options)

@@ -15,7 +15,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-from harness.envs import TASKS
+from harness.tasks import TASKS
 from reports.load import DEMOS_ORDER, FINISHED, TASK_ORDER, SweepResults, method_sort_key, ordered
 from reports.stats import SCORES
 from reports.table1 import seed_mean_curve

@@ -23,11 +23,9 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from harness.envs import TASKS, HarnessError, suggest
-
-PAPER_BUDGET = 500_000
-"""online steps of the paper's Table 1"""
-PAPER_EVAL_EVERY, PAPER_EVAL_EPISODES, PAPER_SEEDS = 2000, 10, (10, 20, 30)
+from harness.errors import HarnessError, suggest
+from harness.rundir import CONFIG_FILE, METRICS_FILE, STATUS_FILE, SWEEP_FILE, TRIAL_FILE, TRIALS_DIR
+from harness.tasks import PAPER_EVAL_EVERY, TASKS
 
 TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
 DEMOS_ORDER = ("expert", "mixed", "imperfect")  # Figure 4's row order
@@ -115,16 +113,16 @@ def grid_step(step: int, eval_every: int, budget: int, last_of_finished: bool) -
 def resolve_sweep(sweep: str | Path, storage: str | Path = "results") -> Path:
     """A sweep name under ``storage``, or a path to a sweep directory."""
     given = Path(sweep)
-    if given.is_dir() and ((given / "sweep.json").exists() or (given / "trials").is_dir()):
+    if given.is_dir() and ((given / SWEEP_FILE).exists() or (given / TRIALS_DIR).is_dir()):
         return given
     candidate = Path(storage) / str(sweep)
     if candidate.is_dir():
-        if (candidate / "sweep.json").exists() or (candidate / "trials").is_dir():
+        if (candidate / SWEEP_FILE).exists() or (candidate / TRIALS_DIR).is_dir():
             return candidate
         raise HarnessError(f"{candidate} is not a sweep directory (it has neither sweep.json nor trials/)")
     storage = Path(storage)
     known = sorted(p.name for p in storage.iterdir()
-                   if p.is_dir() and (p / "sweep.json").exists()) if storage.is_dir() else []
+                   if p.is_dir() and (p / SWEEP_FILE).exists()) if storage.is_dir() else []
     if not known:
         raise HarnessError(f"unknown sweep {str(sweep)!r}: no such directory, and no sweeps under "
                            f"{storage}/ (run `harness sweep NAME` first, or pass --storage or a path)")
@@ -156,16 +154,16 @@ def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any]
         "algo", "task", "demos", "seed", "variant", "overrides", "steps")}}
     errors = []
     try:
-        if (trial_dir / "trial.json").exists():
-            row.update({k: v for k, v in _read_json(trial_dir / "trial.json").items() if v is not None})
+        if (trial_dir / TRIAL_FILE).exists():
+            row.update({k: v for k, v in _read_json(trial_dir / TRIAL_FILE).items() if v is not None})
     except (OSError, ValueError) as e:
-        errors.append(f"trial.json unreadable ({e})")
+        errors.append(f"{TRIAL_FILE} unreadable ({e})")
     run: dict[str, Any] = {}
     try:
-        config = yaml.safe_load((trial_dir / "config.yaml").read_text()) if (trial_dir / "config.yaml").exists() else {}
+        config = yaml.safe_load((trial_dir / CONFIG_FILE).read_text()) if (trial_dir / CONFIG_FILE).exists() else {}
         run, row["params"] = dict(config.get("run") or {}), dict(config.get("params") or {})
     except (OSError, yaml.YAMLError, AttributeError) as e:
-        errors.append(f"config.yaml unreadable ({e})")
+        errors.append(f"{CONFIG_FILE} unreadable ({e})")
     for key in ("algo", "task", "demos", "seed", "steps"):
         if row.get(key) is None:
             row[key] = run.get(key)
@@ -173,10 +171,10 @@ def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any]
     row["eval_episodes"] = run.get("eval_episodes")
     status: dict[str, Any] = {}
     try:
-        if (trial_dir / "status.json").exists():
-            status = _read_json(trial_dir / "status.json")
+        if (trial_dir / STATUS_FILE).exists():
+            status = _read_json(trial_dir / STATUS_FILE)
     except (OSError, ValueError) as e:
-        errors.append(f"status.json unreadable ({e})")
+        errors.append(f"{STATUS_FILE} unreadable ({e})")
     row["step"] = status.get("step")
     steps = row.get("steps")
     if status.get("status") == FINISHED and (not isinstance(steps, int) or int(status.get("step", 0)) >= steps):
@@ -189,14 +187,14 @@ def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any]
     if error:
         errors.append(str(error))
     metrics = pd.DataFrame()
-    path = trial_dir / "metrics.csv"
+    path = trial_dir / METRICS_FILE
     if path.exists():
         try:
             metrics = pd.read_csv(path)
         except pd.errors.EmptyDataError:
             pass
         except (OSError, pd.errors.ParserError, UnicodeDecodeError) as e:
-            errors.append(f"metrics.csv unreadable ({e})")
+            errors.append(f"{METRICS_FILE} unreadable ({e})")
     if not metrics.empty and {"step", RETURN} <= set(metrics.columns):
         metrics = metrics.apply(pd.to_numeric, errors="coerce").dropna(subset=["step", RETURN])
     else:
@@ -212,14 +210,14 @@ def load_sweep(path: str | Path) -> SweepResults:
     """Read a sweep directory; raise ``HarnessError`` when it holds no evaluation at all."""
     path = Path(path)
     meta: dict[str, Any] = {}
-    if (path / "sweep.json").exists():
+    if (path / SWEEP_FILE).exists():
         try:
-            meta = _read_json(path / "sweep.json")
+            meta = _read_json(path / SWEEP_FILE)
         except (OSError, ValueError) as e:
-            raise HarnessError(f"{path / 'sweep.json'} cannot be read: {e}") from e
+            raise HarnessError(f"{path / SWEEP_FILE} cannot be read: {e}") from e
     name = str(meta.get("name") or path.name)
     listed = _listed_trials(meta)
-    trial_dirs = sorted(p for p in (path / "trials").iterdir() if p.is_dir()) if (path / "trials").is_dir() else []
+    trial_dirs = sorted(p for p in (path / TRIALS_DIR).iterdir() if p.is_dir()) if (path / TRIALS_DIR).is_dir() else []
     rows, evals = [], []
     for trial_dir in trial_dirs:
         row, metrics = _read_trial(trial_dir, listed.get(trial_dir.name, {}))

@@ -19,15 +19,12 @@ import pandas as pd
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
-from harness.envs import HarnessError
+from harness.errors import HarnessError
+from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_SEEDS, PAPER_STEPS
 from reports import figures, stats
 from reports.load import (
     DEMOS_ORDER,
     FINISHED,
-    PAPER_BUDGET,
-    PAPER_EVAL_EPISODES,
-    PAPER_EVAL_EVERY,
-    PAPER_SEEDS,
     SweepResults,
     ordered,
 )
@@ -87,10 +84,10 @@ def _first(meta: dict[str, Any], *keys: str) -> Any:
 # ---------------------------------------------------------------------- the metadata page
 def budget_warning(results: SweepResults) -> str | None:
     budget = results.budget
-    if budget and budget < PAPER_BUDGET or results.meta.get("reduced") is True:
+    if budget and budget < PAPER_STEPS or results.meta.get("reduced") is True:
         name = results.meta.get("budget")
         return (f"REDUCED BUDGET{f' ({name})' if name else ''}: {budget:,} online steps per trial, the paper uses "
-                f"{PAPER_BUDGET:,}. These numbers are NOT comparable with the paper's.")
+                f"{PAPER_STEPS:,}. These numbers are NOT comparable with the paper's.")
     return None
 
 
@@ -120,7 +117,7 @@ def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str,
                   + (f"; {len(launches)} launch{'es' * (len(launches) != 1)}" if launches else "")),
         ("description", str(meta.get("description") or "")),
         ("budget", f"{_first(meta, 'budget') or 'not recorded'}: {results.budget:,} online steps per trial "
-                   f"(paper: {PAPER_BUDGET:,})"
+                   f"(paper: {PAPER_STEPS:,})"
                    + (f". {meta['budget_summary']}" if meta.get("budget_summary") else "")),
         ("budget note", str(meta.get("budget_note") or "")),
         ("seeds per cell", (f"{lo}" if lo == hi else f"{lo} to {hi}") + f" over {len(per_cell)} cells; seeds "
@@ -250,8 +247,8 @@ def _write_figure(report: Report, pdf: PdfPages, fig: Figure, name: str | None, 
 
 def curve_notes(results: SweepResults, table: pd.DataFrame) -> list[str]:
     seeds = table.loc[table["seeds_with_data"] > 0, "seeds_with_data"]
-    notes = [f"Budget {results.budget:,} steps per trial" + (" (REDUCED: the paper uses 500,000)"
-                                                              if results.budget < PAPER_BUDGET else "")
+    notes = [f"Budget {results.budget:,} steps per trial" + (f" (REDUCED: the paper uses {PAPER_STEPS:,})"
+                                                              if results.budget < PAPER_STEPS else "")
              + f"; {seeds.min()}" + ("" if seeds.min() == seeds.max() else f" to {seeds.max()}")
              + " seeds per line; bands ±1 std over seeds (ddof 1); evaluations aligned to the grid step that "
                "scheduled them (docs/reports.md)."]
@@ -288,8 +285,8 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
         "bootstrap resamples of runs within each stratum; percentile intervals (docs/reports.md). "
         "IQM / mean of a method are over its own cells: compare methods over the same cells.",
     ]
-    if results.budget < PAPER_BUDGET:
-        stats_notes.append(f"REDUCED BUDGET: {results.budget:,} steps per trial (paper: {PAPER_BUDGET:,}).")
+    if results.budget < PAPER_STEPS:
+        stats_notes.append(f"REDUCED BUDGET: {results.budget:,} steps per trial (paper: {PAPER_STEPS:,}).")
     with PdfPages(out, metadata={"Title": f"A-SILfD report: {results.name}", "Creator": "harness report"}) as pdf:
         _write_figure(report, pdf, metadata_page(results), None, "metadata")
         _write_figure(report, pdf, figures.figure4(results, colors, notes), "figure4_learning_curves", "figure 4")

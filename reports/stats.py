@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import trim_mean
 
-from harness.envs import TASKS
+from harness.tasks import TASKS
 from reports.load import DEFAULT_VARIANT, FINISHED, SweepResults, method_sort_key
 
 REPS = 2000

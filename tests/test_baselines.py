@@ -8,8 +8,7 @@ from __future__ import annotations
 import copy
 import csv
 import math
-import os
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,22 +25,15 @@ from baselines.td3 import TD3, TD3BCInit, TD3Config, TD3LfD
 from baselines.td3_bc import TD3BC
 from harness.config import RunConfig
 from harness.demos import load_demos
-from harness.envs import get_task
 from harness.registry import ALGORITHMS
-from harness.trainer import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC, Trainer
+from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC
+from harness.tasks import get_task
+from harness.trainer import Trainer
 
-# ../shared/demos beside the checkout; HARNESS_DEMOS_DIR wins (as in conftest.py).
-DEMOS_DIR = Path(os.environ.get("HARNESS_DEMOS_DIR", Path(__file__).resolve().parents[2] / "shared" / "demos"))
-BASELINES = ("redq", "redq_bc", "redq_lfd", "td3", "td3_bc", "td3_bc_init", "td3_lfd")
+BASELINES = tuple(name for name in ALGORITHMS if name != "asilfd")  # every registered method is covered
 HOPPER = get_task("Hopper-v5")
 OBS_DIM, ACT_DIM = HOPPER.obs_dim, HOPPER.act_dim
 TINY = {"hidden": (32, 32), "batch_size": 32}
-
-needs_demos = pytest.mark.skipif(
-    not (DEMOS_DIR / "opolo_expert").is_dir(),
-    reason=f"the paper's demonstration files are not at {DEMOS_DIR} (../shared/demos or $HARNESS_DEMOS_DIR)",
-)
-
 
 @pytest.fixture(autouse=True)
 def one_thread():
@@ -52,10 +44,8 @@ def one_thread():
 
 
 @pytest.fixture(scope="module")
-def demos():
-    if not (DEMOS_DIR / "opolo_expert").is_dir():
-        pytest.skip(f"the paper's demonstration files are not at {DEMOS_DIR}")
-    return load_demos("expert", HOPPER, DEMOS_DIR).select([0])  # one trajectory, ~1000 steps
+def demos(demos_dir):
+    return load_demos("expert", HOPPER, demos_dir).select([0])  # one trajectory, ~1000 steps
 
 
 def make(cls, seed: int = 0, **overrides):
@@ -300,12 +290,16 @@ def test_td3_bc_pretrains_offline_then_acts_from_the_first_step(demos):
 
 # ---------------------------------------------------------------------- real runs via the Trainer
 SMALL = {"hidden": [32, 32], "batch_size": 32, "start_steps": 50}
-OFFLINE = {"redq_bc": {"bc_steps": 20}, "redq_lfd": {"pretrain_steps": 20}, "td3_bc": {"pretrain_steps": 20},
-           "td3_bc_init": {"bc_steps": 20}, "td3_lfd": {"pretrain_steps": 20}}
 
 
-def small_run(algo: str, steps: int) -> RunConfig:
-    return RunConfig(algo=algo, task="Hopper-v5", demos="expert", demos_dir=str(DEMOS_DIR), seed=3, steps=steps,
+def offline(algo: str) -> dict[str, int]:
+    """Every offline phase of the method (bc_steps, pretrain_steps, ...) cut to 20 steps."""
+    return {f.name: 20 for f in fields(ALGORITHMS[algo].cls.Config)
+            if f.name.endswith("_steps") and f.name != "start_steps"}
+
+
+def small_run(algo: str, steps: int, demos_dir: Path) -> RunConfig:
+    return RunConfig(algo=algo, task="Hopper-v5", demos="expert", demos_dir=str(demos_dir), seed=3, steps=steps,
                      eval_every=100, eval_episodes=1, checkpoint_every=60, threads=1)
 
 
@@ -314,16 +308,16 @@ def read_metrics(run_dir: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-@needs_demos
 @pytest.mark.parametrize("algo", BASELINES)
-def test_short_hopper_run_finishes_and_logs(algo, tmp_path):
-    trainer = Trainer.create(small_run(algo, 250), {**SMALL, **OFFLINE.get(algo, {})}, tmp_path / algo, progress=False)
+def test_short_hopper_run_finishes_and_logs(algo, tmp_path, demos_dir):
+    trainer = Trainer.create(small_run(algo, 250, demos_dir), {**SMALL, **offline(algo)}, tmp_path / algo,
+                             progress=False)
     final = trainer.train()
     rows = read_metrics(tmp_path / algo)
     assert int(final["step"]) == 250 and len(rows) >= 2
     assert all(math.isfinite(float(r["eval/return_mean"])) for r in rows)
     assert "losses/critic" in rows[-1] and math.isfinite(float(rows[-1]["losses/critic"]))
-    if algo in OFFLINE:
+    if offline(algo):
         assert any(k.startswith("pretrain/") for k in rows[-1])
     state = torch.load(tmp_path / algo / CHECKPOINT_FILE, weights_only=True)
     assert state["algo"]["env_steps"] > 0
@@ -331,14 +325,13 @@ def test_short_hopper_run_finishes_and_logs(algo, tmp_path):
     actor.load_state_dict(torch.load(tmp_path / algo / ACTOR_FILE, weights_only=True))
 
 
-@needs_demos
 @pytest.mark.parametrize("algo", ["redq", "td3_bc"])
-def test_resume_equals_an_uninterrupted_run(algo, tmp_path):
-    overrides = {**SMALL, **OFFLINE.get(algo, {})}
+def test_resume_equals_an_uninterrupted_run(algo, tmp_path, demos_dir):
+    overrides = {**SMALL, **offline(algo)}
     whole = tmp_path / "whole"
-    Trainer.create(small_run(algo, 400), overrides, whole, progress=False).train()
+    Trainer.create(small_run(algo, 400, demos_dir), overrides, whole, progress=False).train()
     parts = tmp_path / "parts"
-    Trainer.create(small_run(algo, 200), overrides, parts, progress=False).train()
+    Trainer.create(small_run(algo, 200, demos_dir), overrides, parts, progress=False).train()
     assert torch.load(parts / CHECKPOINT_FILE, weights_only=True)["loop"]["step"] > 0  # resumes mid-run
     Trainer.resume(parts, steps=400, progress=False).train()
     a, b = read_metrics(whole), read_metrics(parts)

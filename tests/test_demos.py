@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from harness.demos import DemoError, MissingDemos, load_demo_file, load_demos
-from harness.envs import TASKS
+from harness.tasks import TASKS
 
 # task → (quality, trajectories' returns to 0.5, lengths) as measured on the files.
 EXPECTED = {

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.demo_format import FORMAT, canonical_arrays, save_canonical
-from harness.demo_generate import Snapshot, choose_snapshots
-from harness.demo_sources import SOURCES, select_sources
-from harness.demo_store import ensure_demos
-from harness.demos import DemoError, load_demo_file, load_demos
-from harness.envs import TASKS
+from harness.demos import DemoError, ensure_demos, load_demo_file, load_demos
+from harness.demos.canonical import FORMAT, canonical_arrays, save_canonical
+from harness.demos.generate import Snapshot, choose_snapshots
+from harness.demos.sources import SOURCES, select_sources
+from harness.tasks import TASKS
+from tests.conftest import DEMOS_DIR
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "demos"
+SHARED = DEMOS_DIR  # the demos directory of the demos_dir fixture (conftest.py)
 HOPPER = TASKS["Hopper-v5"]
 HOPPER_EXPERT = next(s for s in SOURCES if s.quality == "expert" and s.family == "Hopper")
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=16", "--set", "start_steps=50"]

@@ -16,7 +16,8 @@ import pandas as pd
 import pytest
 from scipy.stats import trim_mean
 
-from harness.envs import TASKS, HarnessError
+from harness.errors import HarnessError
+from harness.tasks import TASKS
 from reports import stats
 from reports.load import grid_step, load_sweep, resolve_sweep
 from reports.table1 import format_steps, seed_mean_curve, smooth, surpass_step, table1

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.sweep import SweepError, expand, load_sweep, parse_only, select
+from harness.sweep.errors import SweepError
+from harness.sweep.grid import expand, load_sweep, parse_only, select
 
-DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
 TINY = {"hidden": [16, 16], "num_critics": 2, "batch_size": 32, "start_steps": 100}
 BUDGET = {"steps": 600, "eval_every": 200, "eval_episodes": 1, "checkpoint_every": 300}
 
@@ -144,12 +144,12 @@ def _check_metric_steps(client, run, run_dir: Path) -> None:
 
 
 @pytest.mark.slow
-def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_session, tmp_path):
-    from harness.sweep_driver import SweepOptions, run_sweep
+def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_session, tmp_path, demos_dir):
+    from harness.sweep.driver import SweepOptions, run_sweep
 
     crash_once = "asilfd_Hopper-v5_expert_ratio=0.25_s2"
     always = "asilfd_Hopper-v5_expert_ratio=0.5_s1"
-    options = SweepOptions(storage=str(tmp_path / "results"), demos_dir=str(DEMOS), max_failures=1,
+    options = SweepOptions(storage=str(tmp_path / "results"), demos_dir=str(demos_dir), max_failures=1,
                            test_failures={"test_fail_once": [crash_once], "test_fail_always": [always]})
     outcome = run_sweep(str(write_sweep(tmp_path / "tiny.yaml")), options)
     sweep_dir = tmp_path / "results" / "tiny"
@@ -198,8 +198,8 @@ def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_
 
 
 @pytest.mark.slow
-def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_path):
-    from harness.sweep_driver import SweepOptions, run_sweep
+def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_path, demos_dir):
+    from harness.sweep.driver import SweepOptions, run_sweep
 
     sweep_file = write_sweep(tmp_path / "resume.yaml", name="resume", seeds=[1, 2, 3], variants=None,
                              budgets={"tiny": {**BUDGET, "steps": 800}})
@@ -207,7 +207,7 @@ def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_p
     sweep_dir = storage / "resume"
     driver = subprocess.Popen(
         [sys.executable, "-m", "harness.cli", "sweep", str(sweep_file), "--storage", str(storage),
-         "--demos-dir", str(DEMOS), "--max-concurrent", "1"],
+         "--demos-dir", str(demos_dir), "--max-concurrent", "1"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
         env={k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"},
     )

@@ -10,9 +10,10 @@ import gymnasium as gym
 import pytest
 import torch
 
-from harness import envs
+from harness import envs, tasks
 from harness.config import RunConfig
-from harness.trainer import NOT_DETERMINISTIC, Trainer, read_status
+from harness.rundir import NOT_DETERMINISTIC, read_status
+from harness.trainer import Trainer
 from tests.conftest import TINY_PARAMS
 
 
@@ -111,7 +112,7 @@ class RecordEnds(gym.Wrapper):
 
 @pytest.mark.parametrize("time_limit", [10, 1000])
 def test_only_termination_is_terminal(tmp_path, demos_dir, monkeypatch, time_limit):
-    monkeypatch.setitem(envs.TASKS, "Hopper-v5", replace(envs.TASKS["Hopper-v5"], max_episode_steps=time_limit))
+    monkeypatch.setitem(tasks.TASKS, "Hopper-v5", replace(tasks.TASKS["Hopper-v5"], max_episode_steps=time_limit))
     run = tiny_run(demos_dir, steps=300, eval_every=300, eval_episodes=1, demos="none")
     trainer = Trainer.create(run, {**TINY_PARAMS, "start_steps": 300}, tmp_path / "r", progress=False)
     trainer.env = recorder = RecordEnds(trainer.env)
@@ -133,7 +134,7 @@ def test_checkpoint_loads_without_pickle(tmp_path, demos_dir):
 
 
 def random_policy_return(episodes: int = 5) -> float:
-    env = envs.make_env(envs.TASKS["Hopper-v5"])
+    env = envs.make_env(tasks.TASKS["Hopper-v5"])
     env.action_space.seed(0)
     returns = [envs.run_episode(env, lambda _: env.action_space.sample(), seed=k)[0] for k in range(episodes)]
     return sum(returns) / episodes

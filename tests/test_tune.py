@@ -8,15 +8,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
 
-from harness.config import ConfigError
+from harness.errors import ConfigError
 from harness.tune import resolve_lambda, suggest_lambda
 
-DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=32", "--set", "start_steps=100"]
 
 
@@ -42,8 +40,8 @@ def test_lambda_tuned_resolves_and_rescales(tmp_path, monkeypatch):
 def test_search_space_is_valid_for_asilfd():
     import optuna
 
-    from harness.envs import get_task
     from harness.registry import get_algo
+    from harness.tasks import get_task
 
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     seen = set()
@@ -56,7 +54,7 @@ def test_search_space_is_valid_for_asilfd():
 
 
 @pytest.mark.slow
-def test_study_killed_mid_trial_resumes_that_trial(tmp_path):
+def test_study_killed_mid_trial_resumes_that_trial(tmp_path, demos_dir):
     import optuna
 
     from harness.cli import main
@@ -65,7 +63,7 @@ def test_study_killed_mid_trial_resumes_that_trial(tmp_path):
     out = tmp_path / "tuned" / "lambda_Hopper-v5.yaml"
     args = ["tune", "lambda", "--task", "Hopper-v5", "--trials", "3", "--budget", "paper", "--steps", "600",
             "--eval-every", "200", "--eval-episodes", "1", "--threads", "1", "--storage", str(storage),
-            "--out", str(out), "--demos-dir", str(DEMOS), *TINY]
+            "--out", str(out), "--demos-dir", str(demos_dir), *TINY]
     study_dir = storage / "tune_lambda_Hopper-v5"
     proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)

@@ -31,8 +31,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from harness.config import read_yaml
 from harness.files import atomic_write_bytes
-from harness.trainer import ACTOR_FILE, CONFIG_FILE
+from harness.rundir import ACTOR_FILE, CONFIG_FILE
 
 RUN_FILE = "mlflow_run.json"
 DB_FILE = "mlflow.db"
@@ -127,8 +128,6 @@ class TrialTracker:
             run = _retry(lambda: self.client.create_run(info["experiment_id"], run_name=tags["trial_id"],
                                                         tags=all_tags))
             self.run_id = run.info.run_id
-            from harness.config import read_yaml
-
             params = [Param(k, v[:6000]) for k, v in flatten(read_yaml(self.run_dir / CONFIG_FILE)).items()]
             for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
                 _retry(lambda chunk=params[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))

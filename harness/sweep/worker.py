@@ -19,11 +19,14 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from harness.files import atomic_write_bytes
-from harness.sweep import Trial
-from harness.trainer import CONFIG_FILE, Trainer, read_status
+from ray import tune
 
-TRIAL_FILE = "trial.json"
+from harness.files import atomic_write_bytes
+from harness.rundir import CONFIG_FILE, TRIAL_FILE, trial_dir
+from harness.sweep.grid import Trial
+from harness.sweep.tracking import TrialTracker
+from harness.trainer import Trainer
+
 TUNE_CHECKPOINT_FILE = "run_checkpoint.json"
 PROGRESS_KEYS = ("step", "episodes", "eval/return_mean", "eval/return_std", "charts/sps")
 
@@ -37,19 +40,8 @@ def tune_trial_id(trial: Any) -> str:
     return trial.config["trial"]["trial_id"]
 
 
-def trial_dir(sweep_dir: Path | str, trial_id: str) -> Path:
-    return Path(sweep_dir) / "trials" / trial_id
-
-
-def is_finished(run_dir: Path, steps: int) -> bool:
-    status = read_status(run_dir)
-    return status["status"] == "finished" and int(status["step"]) >= steps
-
-
 def run_trial(config: dict[str, Any]) -> None:
     """Ray Tune's function trainable: ``config = {"trial": Trial.to_dict(), "settings": {...}}``."""
-    from ray import tune
-
     for noisy in ("ray.train", "ray.tune"):  # "Checkpoint successfully created" at every checkpoint
         logging.getLogger(noisy).setLevel(logging.WARNING)
     trial = Trial.from_dict(config["trial"])
@@ -81,8 +73,6 @@ def run_trial(config: dict[str, Any]) -> None:
     meta = trial.meta(settings["sweep"], settings["budget"])
     atomic_write_bytes(run_dir / TRIAL_FILE, json.dumps(meta, indent=1).encode())
     if settings.get("tracking"):
-        from harness.tracking import TrialTracker
-
         tags = {k: str(v) for k, v in meta.items() if k not in ("overrides", "steps")}
         tags.update(git_commit=settings.get("git_commit") or "", reduced=str(settings.get("reduced")))
         tracker = TrialTracker(settings["tracking"], run_dir, tags)

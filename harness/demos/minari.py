@@ -7,7 +7,7 @@ download). Minari itself is imported only here, and only when one of these runs.
 
 A Minari episode stores L+1 observations for L steps; ours store ``obs`` and ``next_obs`` per
 transition, so an episode exports as ``obs`` followed by the last ``next_obs``. A paper
-episode cut at 1000 steps whose last successor was not recorded (see ``harness.demos``)
+episode cut at 1000 steps whose last successor was not recorded (see ``paper_format.py``)
 exports with 999 steps, truncated. Episodes that end with neither flag set are read back as
 truncated.
 
@@ -27,8 +27,9 @@ from typing import Any
 import numpy as np
 
 from algorithms.base import Demonstrations
-from harness.demos import DemoError
-from harness.envs import TaskSpec, make_env
+from harness.demos.errors import DemoError
+from harness.envs import make_env
+from harness.tasks import TaskSpec
 
 INSTALL_HINT = "pip install 'asilfd-harness[minari]' (or: pip install 'minari[arrow]')"
 MAX_TRANSITIONS = 20_000_000

@@ -2,18 +2,11 @@
 
 ``ensure_demos`` is what ``harness run`` (``harness.trainer.load_run_demos``) and ``harness sweep`` call: it
 loads a demo set and, when one of the paper's sets is missing, fetches it first (one line on
-stderr). Layout of the directory (``harness.demos.default_demos_dir``)::
-
-    <demos dir>/opolo_expert/expert_data_no_img_<Family>_scores_<S>_episodes_<K>.npz  --demos expert
-    <demos dir>/sail_imperfect/...                                                     --demos imperfect
-    <demos dir>/<name>/...                                        --demos <name> (import, generate)
-
-one file per task and set, in the paper's layout or the harness's canonical format.
+stderr). The directory's layout and names: ``naming.py``.
 """
 
 from __future__ import annotations
 
-import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,27 +17,25 @@ from typing import Any
 import numpy as np
 
 from algorithms.base import Demonstrations
-from harness.demo_fetch import FetchError, fetch_source, sha256_of
-from harness.demo_format import is_canonical, read_header, save_canonical
-from harness.demo_sources import KNOWN_SHA256, paper_source, resolve_base_url
-from harness.demos import (
-    QUALITY_DIRS,
-    DemoError,
-    MissingDemos,
-    _read_arrays,
-    default_demos_dir,
-    demo_file_name,
+from harness.demos.canonical import is_canonical, read_header, save_canonical
+from harness.demos.errors import DemoError, FetchError, MissingDemos
+from harness.demos.fetch import fetch_source, sha256_of
+from harness.demos.loading import load_demo_file, load_demos, read_arrays
+from harness.demos.naming import (
+    ANY_FILE_GLOB,
+    FILE_PATTERN,
+    FOLDERS,
+    PAPER_QUALITIES,
+    file_glob,
+    file_name,
+    folder_set_name,
     is_set_name,
-    load_demo_file,
-    load_demos,
+    resolve_demos_dir,
     set_dir,
 )
-from harness.envs import TASKS, TaskSpec
+from harness.demos.sources import KNOWN_SHA256, paper_source, resolve_base_url
 from harness.files import atomic_write_bytes
-
-FILE_PATTERN = re.compile(r"expert_data_no_img_(?P<family>\w+?)_scores_(?P<score>-?[\d.]+)_episodes_(?P<k>\d+)\.npz")
-FAMILIES = {spec.family: spec for spec in TASKS.values()}
-QUALITIES = ("expert", "imperfect")
+from harness.tasks import FAMILIES, TASKS, TaskSpec
 
 
 def _stderr(message: str) -> None:
@@ -64,7 +55,7 @@ def ensure_demos(spec: str, task: TaskSpec, demos_dir: Path | str | None = None,
     (``fetch=False`` forbids that). ``spec='none'`` gives None."""
     if spec == "none":
         return None
-    demos_dir = Path(demos_dir) if demos_dir is not None else default_demos_dir()
+    demos_dir = resolve_demos_dir(demos_dir)
     fetched: set[str] = set()
     while True:
         try:
@@ -105,13 +96,13 @@ def store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | Non
                metadata: dict[str, Any] | None, replace: bool) -> Path:
     """Put a set's file for ``task`` into ``demos_dir/<set folder>/``: ``data_from``'s bytes as
     they are (paper layout), or ``demos`` written in the canonical format with ``metadata``."""
-    if name not in QUALITY_DIRS:
+    if name not in FOLDERS:
         _check_name(name)
     folder = set_dir(demos_dir, name)
     known = KNOWN_SHA256.get(sha256_of(data_from)) if data_from is not None else None
     dest = folder / (known.filename if known else
-                     demo_file_name(task, float(np.mean(demos.episode_returns)), demos.num_episodes))
-    existing = sorted(folder.glob(f"expert_data_no_img_{task.family}_scores_*_episodes_*.npz"))
+                     file_name(task.family, float(np.mean(demos.episode_returns)), demos.num_episodes))
+    existing = sorted(folder.glob(file_glob(task.family)))
     if data_from is not None and dest in existing and sha256_of(dest) == sha256_of(data_from):
         return dest  # the very same file is already there
     if existing and not replace:
@@ -131,13 +122,13 @@ def import_demos(file: Path | str, task: TaskSpec, quality: str, name: str | Non
                  demos_dir: Path | str | None = None, replace: bool = False) -> tuple[Path, Demonstrations]:
     """Validate ``file`` (paper layout or canonical) for ``task`` and store it as set ``name``
     (default: the quality, so ``--demos expert`` / ``--demos imperfect`` find it)."""
-    if quality not in QUALITIES:
-        raise DemoError(f"quality {quality!r} is not one of {', '.join(QUALITIES)}")
+    if quality not in PAPER_QUALITIES:
+        raise DemoError(f"quality {quality!r} is not one of {', '.join(PAPER_QUALITIES)}")
     file = Path(file)
     demos = load_demo_file(file, task)  # every check of the loaders; raises naming the file
-    demos_dir = Path(demos_dir) if demos_dir is not None else default_demos_dir()
-    if is_canonical(_read_arrays(file)):
-        _, metadata = read_header(file, _read_arrays(file))
+    demos_dir = resolve_demos_dir(demos_dir)
+    if is_canonical(read_arrays(file)):
+        _, metadata = read_header(file, read_arrays(file))
         metadata = {**metadata, "quality": quality, "origin": metadata.get("origin", "imported"),
                     "imported_from": file.name, "imported": _now()}
         path = store_file(demos_dir, name or quality, task, None, demos, metadata, replace)
@@ -167,19 +158,12 @@ class StoredSet:
     sha256: str = ""
 
 
-def folder_set_name(folder: str) -> str:
-    for name, directory in QUALITY_DIRS.items():
-        if directory == folder:
-            return name
-    return folder
-
-
 def describe_file(path: Path, name: str, task: TaskSpec | None) -> StoredSet:
     """Load and classify one stored file; a file that fails validation gets ``error`` set."""
-    entry = StoredSet(name, task, path, quality=name if name in QUALITIES else "-")
+    entry = StoredSet(name, task, path, quality=name if name in PAPER_QUALITIES else "-")
     try:
         entry.sha256 = sha256_of(path)
-        arrays = _read_arrays(path)
+        arrays = read_arrays(path)
         if is_canonical(arrays):
             file_task, entry.metadata = read_header(path, arrays)
             entry.format = "canonical"
@@ -202,7 +186,7 @@ def describe_file(path: Path, name: str, task: TaskSpec | None) -> StoredSet:
 def inventory(demos_dir: Path | str | None = None, task: TaskSpec | None = None,
               name: str | None = None) -> list[StoredSet]:
     """Every stored set file (optionally of one task and one set name), sorted by set and task."""
-    demos_dir = Path(demos_dir) if demos_dir is not None else default_demos_dir()
+    demos_dir = resolve_demos_dir(demos_dir)
     if not demos_dir.is_dir():
         return []
     entries = []
@@ -210,7 +194,7 @@ def inventory(demos_dir: Path | str | None = None, task: TaskSpec | None = None,
         set_name = folder_set_name(folder.name)
         if name is not None and set_name != name:
             continue
-        for path in sorted(folder.glob("expert_data_no_img_*.npz")):
+        for path in sorted(folder.glob(ANY_FILE_GLOB)):
             match = FILE_PATTERN.fullmatch(path.name)
             file_task = FAMILIES.get(match["family"]) if match else None
             if task is not None and file_task is not task:

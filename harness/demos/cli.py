@@ -17,7 +17,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.envs import TASKS
+from harness.config import parse_overrides
+from harness.demos.errors import DemoError
+from harness.demos.fetch import fetch_sources
+from harness.demos.naming import FOLDERS, PAPER_QUALITIES, resolve_demos_dir
+from harness.demos.sources import resolve_base_url, select_sources
+from harness.errors import HarnessError
+from harness.tasks import TASKS, get_task
+
+# The demos package's loaders and the trainer import torch: the actions import them when they
+# run, so that building the `harness` parser stays fast.
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     p = command("fetch", "download the paper's demonstration files and verify their SHA-256")
     p.add_argument("--task", action="append", help=f"only this task, repeatable ({tasks}; default all)")
-    p.add_argument("--quality", action="append", choices=("expert", "imperfect", "authors_mix"),
+    p.add_argument("--quality", action="append", choices=tuple(FOLDERS),
                    help="only this set, repeatable (default expert and imperfect; authors_mix: the "
                         "paper authors' own mixed files)")
     p.add_argument("--base-url", help="mirror with the upstream paths (default $HARNESS_DEMOS_URL, else "
@@ -41,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = command("import", "validate a demo file and store it as a demo set")
     p.add_argument("file", type=Path, help=".npz file in the paper's layout or the harness's canonical one")
     p.add_argument("--task", required=True, help=f"task the file is for ({tasks})")
-    p.add_argument("--quality", required=True, choices=("expert", "imperfect"))
+    p.add_argument("--quality", required=True, choices=PAPER_QUALITIES)
     p.add_argument("--name", help="demo set name for --demos (default: the quality)")
     p.add_argument("--replace", action="store_true", help="replace the set's file for this task if there is one")
 
@@ -102,9 +111,7 @@ def table(headers: list[str], rows: list[list[str]], right: set[int] = frozenset
 
 
 def _demos_dir(args: argparse.Namespace) -> Path:
-    from harness.demos import default_demos_dir
-
-    return args.demos_dir if args.demos_dir is not None else default_demos_dir()
+    return resolve_demos_dir(args.demos_dir)
 
 
 def _returns(returns) -> str:
@@ -113,10 +120,6 @@ def _returns(returns) -> str:
 
 # ---------------------------------------------------------------------- fetch, import
 def main_fetch(args: argparse.Namespace) -> int:
-    from harness.demo_fetch import fetch_sources
-    from harness.demo_sources import PAPER_QUALITIES, resolve_base_url, select_sources
-    from harness.envs import get_task
-
     families = [get_task(t).family for t in args.task] if args.task else None
     qualities = tuple(args.quality) if args.quality else PAPER_QUALITIES
     demos_dir = _demos_dir(args)
@@ -129,8 +132,7 @@ def main_fetch(args: argparse.Namespace) -> int:
 
 
 def main_import(args: argparse.Namespace) -> int:
-    from harness.demo_store import import_demos
-    from harness.envs import get_task
+    from harness.demos.store import import_demos
 
     task = get_task(args.task)
     path, demos = import_demos(args.file, task, args.quality, args.name, _demos_dir(args), args.replace)
@@ -142,8 +144,7 @@ def main_import(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- list, show
 def main_list(args: argparse.Namespace) -> int:
-    from harness.demo_store import inventory
-    from harness.envs import get_task
+    from harness.demos.store import inventory
 
     task = get_task(args.task) if args.task else None
     demos_dir = _demos_dir(args)
@@ -183,9 +184,8 @@ def _show(title: str, demos, lines: list[str]) -> None:
 
 
 def main_show(args: argparse.Namespace) -> int:
-    from harness.demo_store import inventory
-    from harness.demos import DemoError, load_demos
-    from harness.envs import HarnessError, get_task
+    from harness.demos.loading import load_demos
+    from harness.demos.store import inventory
 
     demos_dir = _demos_dir(args)
     task = get_task(args.task) if args.task else None
@@ -221,9 +221,7 @@ def main_show(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- generate, export
 def main_generate(args: argparse.Namespace) -> int:
-    from harness.config import parse_overrides
-    from harness.demo_generate import generate_demos
-    from harness.envs import get_task
+    from harness.demos.generate import generate_demos
 
     result = generate_demos(
         get_task(args.task), algo=args.algo, steps=args.steps, seed=args.seed, episodes=args.episodes,
@@ -238,9 +236,8 @@ def main_generate(args: argparse.Namespace) -> int:
 
 
 def main_export_minari(args: argparse.Namespace) -> int:
-    from harness.demo_minari import export_minari
-    from harness.demo_store import ensure_demos
-    from harness.envs import get_task
+    from harness.demos.minari import export_minari
+    from harness.demos.store import ensure_demos
 
     task = get_task(args.task)
     demos = ensure_demos(args.name, task, _demos_dir(args), fetch=not args.no_fetch)

@@ -33,13 +33,20 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
-from harness.envs import HarnessError, get_task
-from harness.files import atomic_write_bytes
-from harness.sweep import SweepError, Trial, effective_budget, expand, load_sweep, select
-from harness.sweep_trial import is_finished, run_trial, trial_dir, tune_trial_id
-from harness.trainer import read_status
+import ray
+from ray import tune
 
-SWEEP_FILE = "sweep.json"
+from harness.demos import ensure_demos
+from harness.errors import HarnessError
+from harness.files import atomic_write_bytes
+from harness.rundir import SWEEP_FILE, is_finished, read_status, trial_dir
+from harness.sweep.errors import SweepError
+from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, select
+from harness.sweep.progress import ProgressView
+from harness.sweep.tracking import end_sweep_run, start_sweep_run, ui_command
+from harness.sweep.worker import run_trial, tune_trial_id
+from harness.tasks import get_task
+
 RAY_DIR = "ray"
 OBJECT_STORE_BYTES = 200 * 1024**2  # trials pass no data through Ray's object store
 PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "ray", "mlflow", "optuna")
@@ -52,7 +59,7 @@ class SweepOptions:
     steps: int | None = None
     """steps per trial instead of the budget's (on --resume: extends every trial)"""
     only: dict[str, set[str]] = field(default_factory=dict)
-    """subset filter (``sweep.parse_only``)"""
+    """subset filter (``grid.parse_only``)"""
     address: str | None = None
     """Ray cluster address; None starts Ray in this process (unless it is already running)"""
     max_concurrent: int | None = None
@@ -66,7 +73,7 @@ class SweepOptions:
     refresh: float = 10.0
     """seconds between progress tables"""
     test_failures: dict[str, list[str]] = field(default_factory=dict)
-    """test-only: ``{"test_fail_once": [trial ids], "test_fail_always": [...]}`` (sweep_trial.py)"""
+    """test-only: ``{"test_fail_once": [trial ids], "test_fail_always": [...]}`` (worker.py)"""
 
 
 @dataclass
@@ -122,8 +129,6 @@ def hardware() -> dict[str, Any]:
     info: dict[str, Any] = {"platform": platform.platform(), "machine": platform.machine(),
                             "driver_cpus": os.cpu_count()}
     try:
-        import ray
-
         if ray.is_initialized():
             resources = ray.cluster_resources()
             info.update(ray_cpus=resources.get("CPU"), ray_gpus=resources.get("GPU", 0),
@@ -204,8 +209,6 @@ def _merge_trials(state: dict[str, Any], trials: list[Trial], statuses: dict[str
 
 def prepare_demos(trials: list[Trial], options: SweepOptions) -> None:
     """Every demo set the trials need is present (fetched if allowed) and loads cleanly."""
-    from harness.demo_store import ensure_demos
-
     for task, demos, demos_dir in sorted({(t.task, t.demos, t.run.demos_dir) for t in trials if t.demos != "none"},
                                          key=str):
         ensure_demos(demos, get_task(task), Path(demos_dir) if demos_dir else None, fetch=options.fetch)
@@ -213,8 +216,6 @@ def prepare_demos(trials: list[Trial], options: SweepOptions) -> None:
 
 def start_ray(options: SweepOptions, trial_cpus: int) -> bool:
     """Connect to ``--address``, or start Ray here. False when Ray was already running (tests)."""
-    import ray
-
     if ray.is_initialized():
         return False
     quiet = {"logging_level": logging.WARNING, "log_to_driver": True}
@@ -255,8 +256,6 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
 
     tracking = None
     if options.tracking:
-        from harness.tracking import start_sweep_run, ui_command
-
         tags = {"sweep": sweep.name, "budget": state["budget"], "reduced": str(state["reduced"]),
                 "git_commit": state.get("git_commit") or ""}
         tracking = start_sweep_run(sweep_dir, sweep.name, tags, state.get("mlflow"))
@@ -272,8 +271,6 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
         grid = _fit(sweep, sweep_dir, state, pending, len(finished_before), tracking, options)
     finally:
         if started_here:
-            import ray
-
             ray.shutdown()
     launch.update(ended=_now(), wall_time=round(time.time() - t0, 1))
 
@@ -304,8 +301,6 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
     state["status"] = "finished" if all_done else "failed" if failed else "unfinished"
     _write_state(sweep_dir, state)
     if tracking is not None:
-        from harness.tracking import end_sweep_run
-
         end_sweep_run(tracking, "FINISHED" if all_done else "FAILED" if failed else "KILLED")
 
     print(f"sweep {sweep.name}: {len(finished)}/{len(trials)} finished, {len(failed)} failed, "
@@ -319,11 +314,6 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
 
 def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial], done_before: int,
          tracking: dict[str, str] | None, options: SweepOptions) -> Any:
-    import ray
-    from ray import tune
-
-    from harness.progress import ProgressView
-
     cpus = ray.cluster_resources().get("CPU", 0)
     if sweep.resources.cpu > cpus:  # an autoscaling cluster may still grow: say so, let Ray wait
         print(f"  warning: a trial needs {sweep.resources.cpu} CPUs (resources.cpu) but the Ray cluster has "

@@ -18,17 +18,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.demo_sources import DemoSource, resolve_base_url
-from harness.envs import HarnessError
+from harness.demos.errors import FetchError
+from harness.demos.naming import file_glob
+from harness.demos.sources import DemoSource, resolve_base_url
 from harness.files import atomic_output
 
 TIMEOUT_S = 30.0
 CHUNK = 1 << 16
 SCHEMES = ("http", "https", "file")
-
-
-class FetchError(HarnessError):
-    """A download that failed; nothing was written."""
 
 
 @dataclass(frozen=True)
@@ -96,7 +93,7 @@ def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = Non
     existed = dest.is_file()
     if existed and sha256_of(dest) == source.sha256:
         return FetchResult(source, dest, "present")
-    others = [p for p in sorted(folder.glob(f"expert_data_no_img_{source.family}_scores_*_episodes_*.npz"))
+    others = [p for p in sorted(folder.glob(file_glob(source.family)))
               if p != dest]
     if others:
         return FetchResult(source, others[0], "skipped")

@@ -10,7 +10,7 @@ Stages:
    return is closest to 45% of the expert's, preferring those within 40–50%; if none is that
    close, the closest one anyway, with a warning that names the fraction reached;
 3. roll out: each chosen actor, deterministic, for ``episodes`` fresh episodes (seeds of their
-   own), saved in the canonical format (``demo_format.py``) as demo sets ``expert`` and
+   own), saved in the canonical format (``canonical.py``) as demo sets ``expert`` and
    ``imperfect`` (or the names given) in the demos directory; ``generate.json`` in the work
    directory records the snapshots, the choice and the files.
 """
@@ -26,10 +26,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from algorithms.base import Demonstrations
-from harness.demos import DemoError, default_demos_dir
-from harness.envs import TaskSpec
+from algorithms.networks import Actor
+from harness.config import RunConfig, build
+from harness.demos.errors import DemoError
+from harness.demos.naming import file_glob, resolve_demos_dir, set_dir
+from harness.demos.store import store_file
+from harness.envs import make_env, run_episode
+from harness.files import atomic_torch_save, atomic_write_bytes
+from harness.registry import get_algo
+from harness.tasks import TaskSpec
+from harness.trainer import Trainer
 
 IMPERFECT_TARGET = 0.45
 IMPERFECT_BAND = (0.40, 0.50)
@@ -78,10 +87,6 @@ def choose_snapshots(snapshots: list[Snapshot]) -> tuple[Snapshot, Snapshot, str
 
 def rollout(actor: Any, task: TaskSpec, episodes: int, seed: int, source: str) -> Demonstrations:
     """``episodes`` deterministic episodes of ``actor`` (an ``algorithms.networks.Actor``)."""
-    import torch
-
-    from harness.envs import make_env, run_episode
-
     env = make_env(task)
     parts: dict[str, list] = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminals", "index")}
     returns, lengths = [], []
@@ -135,21 +140,11 @@ def generate_demos(
 ) -> GenerateResult:
     """Train ``algo`` on ``task``, choose two snapshots and store their rollouts as demo sets
     ``names`` (expert, imperfect)."""
-    import torch
-
-    from algorithms.networks import Actor
-    from harness.config import RunConfig, build
-    from harness.demo_store import store_file
-    from harness.demos import set_dir
-    from harness.files import atomic_torch_save, atomic_write_bytes
-    from harness.registry import get_algo
-    from harness.trainer import Trainer
-
     log = log or (lambda message: print(message, file=sys.stderr))
-    demos_dir = Path(demos_dir) if demos_dir is not None else default_demos_dir()
+    demos_dir = resolve_demos_dir(demos_dir)
     if not replace:  # fail now, not after hours of training
         for name in names:
-            existing = sorted(set_dir(demos_dir, name).glob(f"expert_data_no_img_{task.family}_*.npz"))
+            existing = sorted(set_dir(demos_dir, name).glob(file_glob(task.family)))
             if existing:
                 raise DemoError(f"demo set {name!r} already has a file for {task.env_id} ({existing[0]}); "
                                 "pass --replace, or choose other names")

@@ -15,7 +15,7 @@ from typing import Any
 
 from ray.tune import Callback
 
-from harness.sweep_trial import tune_trial_id
+from harness.sweep.worker import tune_trial_id
 
 SHOW_DONE = 3  # finished trials listed under the running ones
 

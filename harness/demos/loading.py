@@ -1,0 +1,110 @@
+"""Loading demonstrations: a demo set by name, a file, or a Minari dataset.
+
+Demo sets: ``expert`` (4 OPOLO trajectories), ``imperfect`` (4 SAIL trajectories) and ``mixed``
+(the first 2 expert + the first 2 imperfect, as the authors' ``mix`` files are built). A set is
+one file per task in its folder of the demos directory (``naming.py``), in the paper's layout
+(``paper_format.py``) or the harness's canonical format (``canonical.py``), recognised by its
+content. ``minari:<dataset_id>`` reads a local Minari dataset (``minari.py``). Nothing here ever
+unpickles: demonstration files are untrusted.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from algorithms.base import Demonstrations
+from harness.demos.canonical import is_canonical, load_canonical
+from harness.demos.errors import DemoError, MissingDemos
+from harness.demos.minari import load_minari_demos
+from harness.demos.naming import DEMO_SETS, PAPER_QUALITIES, file_glob, is_set_name, resolve_demos_dir, set_dir
+from harness.demos.paper_format import load_paper_file
+from harness.tasks import TaskSpec
+
+MAX_FILE_BYTES = 2 * 1024**3
+MINARI_PREFIX = "minari:"
+
+
+def find_demo_file(demos_dir: Path, task: TaskSpec, quality: str) -> Path:
+    folder = set_dir(demos_dir, quality)
+    pattern = file_glob(task.family)
+    matches = sorted(folder.glob(pattern))
+    if not matches:
+        raise MissingDemos(
+            f"no {quality} demonstrations for {task.env_id} in {folder} (expected {pattern})",
+            quality, task, demos_dir,
+        )
+    if len(matches) > 1:
+        raise DemoError(
+            f"{len(matches)} {quality} demo files for {task.env_id} in {folder} "
+            f"({', '.join(m.name for m in matches)}); keep one"
+        )
+    return matches[0]
+
+
+def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demonstrations:
+    """A demo set by name (``expert``, ``mixed``, ``imperfect``, or a set stored under another
+    name), ``minari:<dataset_id>`` (a locally installed Minari dataset) or an ``.npz`` path."""
+    demos_dir = resolve_demos_dir(demos_dir)
+    if spec in PAPER_QUALITIES:
+        return load_demo_file(find_demo_file(demos_dir, task, spec), task)
+    if spec == "mixed":
+        expert = load_demos("expert", task, demos_dir)
+        imperfect = load_demos("imperfect", task, demos_dir)
+        return Demonstrations.concatenate(
+            [expert.select([0, 1]), imperfect.select([0, 1])], source=f"mixed:{task.env_id}"
+        )
+    if spec.startswith(MINARI_PREFIX):
+        return load_minari_demos(spec[len(MINARI_PREFIX):], task)
+    path = Path(spec)
+    if path.suffix != ".npz" and is_set_name(spec) and set_dir(demos_dir, spec).is_dir():
+        return load_demo_file(find_demo_file(demos_dir, task, spec), task)
+    if path.suffix == ".npz" or path.exists():
+        return load_demo_file(path, task)
+    raise DemoError(
+        f"demos {spec!r} is neither a demo set ({', '.join(DEMO_SETS)}, or a set stored in "
+        f"{demos_dir}: see `harness demos list`), minari:<dataset_id>, nor an existing file"
+    )
+
+
+def read_arrays(path: Path) -> dict[str, np.ndarray]:
+    """The archive's plain arrays, refusing anything that would need pickle."""
+    if not path.is_file():
+        raise DemoError(f"demo file {path} does not exist")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise DemoError(f"demo file {path} is larger than {MAX_FILE_BYTES} bytes")
+    if not zipfile.is_zipfile(path):
+        with open(path, "rb") as f:
+            starts_like_zip = f.read(4) == b"PK\x03\x04"
+        if starts_like_zip:  # the zip directory sits at the end: a cut-off download loses it
+            raise DemoError(f"demo file {path} is truncated or corrupt (its zip directory is missing)")
+        raise DemoError(f"demo file {path} is not an .npz archive (not a zip file)")
+    arrays: dict[str, np.ndarray] = {}
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            for key in archive.files:
+                if key == "episode_starts":
+                    continue  # an object array in the paper's files: pickle only, never read
+                try:
+                    arrays[key] = archive[key]
+                except ValueError as e:
+                    raise DemoError(
+                        f"demo file {path}: array {key!r} can only be loaded with pickle, "
+                        "which is refused for untrusted files"
+                    ) from e
+    except DemoError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise DemoError(f"demo file {path} is truncated or corrupt: {e}") from e
+    return arrays
+
+
+def load_demo_file(path: Path | str, task: TaskSpec) -> Demonstrations:
+    """One file, in the paper's layout or the canonical format, as ``task``'s transitions."""
+    path = Path(path)
+    arrays = read_arrays(path)
+    if is_canonical(arrays):  # the harness's own format (docs/demos.md)
+        return load_canonical(path, arrays, task)
+    return load_paper_file(path, arrays, task)

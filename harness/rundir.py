@@ -1,0 +1,113 @@
+"""The files of a run directory and of a sweep directory (docs/results.md), torch-free.
+
+A run directory holds
+
+    config.yaml     the resolved configuration: ``run`` (RunConfig) and ``params`` (the
+                    algorithm's full config); enough to reproduce the run
+    metrics.csv     one row per evaluation (columns: see ``Trainer.evaluate``)
+    checkpoint.pt   the latest checkpoint, written atomically
+    actor.pt        the final policy weights
+    status.json     {"status": "running" | "finished", "step": ...}
+
+and, as a sweep's trial, ``trial.json``. A sweep directory holds ``sweep.json`` and one run
+directory per trial under ``trials/``. The trainer, the sweep and the reports all take these
+names from here.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+from harness.files import atomic_write_bytes
+
+CONFIG_FILE = "config.yaml"
+METRICS_FILE = "metrics.csv"
+CHECKPOINT_FILE = "checkpoint.pt"
+ACTOR_FILE = "actor.pt"
+STATUS_FILE = "status.json"
+TRIAL_FILE = "trial.json"
+SWEEP_FILE = "sweep.json"
+TRIALS_DIR = "trials"
+NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps")  # metric columns that vary run to run
+UNSAFE_ID_CHARS = re.compile(r"[^A-Za-z0-9_.=,+-]")
+
+
+def safe_id(parts: list[str]) -> str:
+    """Run and trial ids: ``parts`` joined by ``_``, every character that is not a letter, digit
+    or one of ``_ . = , + -`` replaced by ``-`` (so ``minari:ns/name-v0`` → ``minari-ns-name-v0``)."""
+    return UNSAFE_ID_CHARS.sub("-", "_".join(parts))
+
+
+def demos_tag(demos: str) -> str:
+    """How a demo spec appears in an id: an ``.npz`` path by its file stem, anything else as is."""
+    return Path(demos).stem if demos.endswith(".npz") else demos
+
+
+def trial_dir(sweep_dir: Path | str, trial_id: str) -> Path:
+    return Path(sweep_dir) / TRIALS_DIR / trial_id
+
+
+class MetricsLog:
+    """``metrics.csv``: appended one row per evaluation. A row with a column the header lacks
+    rewrites the file with the wider header (earlier rows get blanks there)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.header: list[str] = []
+        self.rows = 0
+        if path.exists():
+            with open(path, newline="") as f:
+                reader = csv.reader(f)
+                self.header = next(reader, [])
+                self.rows = sum(1 for _ in reader)
+
+    def read(self) -> list[dict[str, str]]:
+        if not self.path.exists():
+            return []
+        with open(self.path, newline="") as f:
+            return list(csv.DictReader(f))
+
+    def _rewrite(self, header: list[str], rows: list[dict[str, Any]]) -> None:
+        out = io.StringIO()
+        writer = csv.DictWriter(out, fieldnames=header, restval="")
+        writer.writeheader()
+        writer.writerows(rows)
+        atomic_write_bytes(self.path, out.getvalue().encode())
+        self.header, self.rows = header, len(rows)
+
+    def append(self, row: dict[str, Any]) -> None:
+        new_keys = [k for k in row if k not in self.header]
+        if new_keys or not self.path.exists():
+            self._rewrite(self.header + new_keys, [*self.read(), row])
+            return
+        with open(self.path, "a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.header, restval="").writerow(row)
+            f.flush()
+            os.fsync(f.fileno())
+        self.rows += 1
+
+    def truncate(self, rows: int) -> None:
+        if rows < self.rows:
+            self._rewrite(self.header, self.read()[:rows])
+
+
+def write_status(run_dir: Path, status: str, step: int) -> None:
+    text = json.dumps({"status": status, "step": step})
+    atomic_write_bytes(Path(run_dir) / STATUS_FILE, text.encode())
+
+
+def read_status(run_dir: Path) -> dict[str, Any]:
+    path = Path(run_dir) / STATUS_FILE
+    return json.loads(path.read_text()) if path.exists() else {"status": "new", "step": 0}
+
+
+def is_finished(run_dir: Path, steps: int) -> bool:
+    """Whether the run finished a budget of at least ``steps``."""
+    status = read_status(run_dir)
+    return status["status"] == "finished" and int(status["step"]) >= steps

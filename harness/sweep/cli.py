@@ -1,0 +1,49 @@
+"""``harness sweep NAME``: run a named grid of trials on Ray Tune (``driver.py``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from harness.sweep.grid import parse_only
+from harness.sweep.schema import available_sweeps
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("name", help=f"a sweep in sweeps/ ({', '.join(available_sweeps())}) or a sweep file path")
+    parser.add_argument("--budget", help="smoke | short | paper, or one the sweep file defines "
+                        "(default: the file's `budget`, else paper)")
+    parser.add_argument("--steps", type=int, help="online steps per trial, instead of the budget's")
+    parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE,...",
+                        help="run a subset: algo=, task=, demos=, seed=, variant=, trial= (a|b for either)")
+    parser.add_argument("--address", help="an existing Ray cluster (default: start Ray in this process)")
+    parser.add_argument("--max-concurrent", type=int, metavar="K", help="at most K trials at a time")
+    parser.add_argument("--storage", default="results",
+                        help="results root (a path every Ray node can reach, or file:// URI); the sweep "
+                             "writes <storage>/<name>/ (default: results)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted sweep: unfinished trials from their checkpoints")
+    parser.add_argument("--demos-dir", help="directory of demo sets (default $HARNESS_DEMOS_DIR, else the user cache)")
+    parser.add_argument("--no-fetch", action="store_true", help="never download a missing demo set")
+    parser.add_argument("--max-failures", type=int, default=2,
+                        help="retries of a crashing trial, each from its last checkpoint (default 2)")
+    parser.add_argument("--no-tracking", action="store_true", help="no MLflow runs")
+    parser.add_argument("--refresh", type=float, default=10.0, metavar="SECONDS",
+                        help="seconds between progress tables (default 10)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from harness.sweep.driver import SweepOptions, run_sweep  # Ray and torch: only when a sweep runs
+
+    options = SweepOptions(
+        budget=args.budget, steps=args.steps, only=parse_only(args.only), address=args.address,
+        max_concurrent=args.max_concurrent, storage=args.storage, resume=args.resume,
+        demos_dir=args.demos_dir, fetch=not args.no_fetch, max_failures=args.max_failures,
+        tracking=not args.no_tracking, refresh=args.refresh,
+    )
+    try:
+        return run_sweep(args.name, options).exit_code
+    except KeyboardInterrupt:
+        print(f"\ninterrupted; continue with: harness sweep {args.name} --resume --storage {args.storage}",
+              file=sys.stderr)
+        return 130

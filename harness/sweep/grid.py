@@ -1,0 +1,154 @@
+"""The grid of a sweep: its trials, each with its id and resolved configuration.
+
+A trial id names the trial's run directory ``<sweep dir>/trials/<trial id>/``; ids follow the one
+rule of ``harness.rundir.safe_id``, so a sweep started by an earlier version resumes into the
+same directories.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harness.config import RunConfig, build, to_dict
+from harness.errors import HarnessError, suggest
+from harness.registry import get_algo
+from harness.rundir import demos_tag, safe_id
+from harness.sweep.budgets import Budget, scale_params, with_steps
+from harness.sweep.errors import SweepError
+from harness.sweep.schema import Sweep, Variant, read_sweep_file
+from harness.tasks import get_task
+from harness.tune import resolve_lambda
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One cell of the grid: a run directory ``trials/<trial_id>/`` of the sweep."""
+
+    trial_id: str
+    algo: str
+    task: str
+    demos: str
+    seed: int
+    variant: str
+    overrides: dict[str, Any]
+    """the algorithm parameters that differ from its (per-task) defaults, budget scaling included"""
+    run: RunConfig
+
+    def meta(self, sweep: str, budget: str) -> dict[str, Any]:
+        """``trial.json`` (docs/results.md)."""
+        return {"sweep": sweep, "trial_id": self.trial_id, "algo": self.algo, "task": self.task,
+                "demos": self.demos, "seed": self.seed, "variant": self.variant,
+                "overrides": self.overrides, "budget": budget, "steps": self.run.steps}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"trial_id": self.trial_id, "algo": self.algo, "task": self.task, "demos": self.demos,
+                "seed": self.seed, "variant": self.variant, "overrides": self.overrides,
+                "run": to_dict(self.run)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Trial:
+        return cls(d["trial_id"], d["algo"], d["task"], d["demos"], int(d["seed"]), d["variant"],
+                   dict(d["overrides"]), build(RunConfig, d["run"], where=f"trial {d['trial_id']}"))
+
+
+def load_sweep(name_or_path: str | Path) -> Sweep:
+    """A sweep file, read and checked, with every parameter resolved for every algorithm it
+    reaches (the whole grid is expanded once, so a bad value fails here)."""
+    sweep = read_sweep_file(name_or_path)
+    expand(sweep, sweep.budget)
+    return sweep
+
+
+def effective_budget(sweep: Sweep, budget: str, steps: int | None = None) -> Budget:
+    if budget not in sweep.budgets:
+        raise SweepError(f"sweep {sweep.name}: unknown budget {budget!r}.{suggest(budget, list(sweep.budgets))}")
+    return with_steps(sweep.budgets[budget], steps)
+
+
+def trial_id(algo: str, task: str, demos: str, variant: str, seed: int) -> str:
+    parts = [algo, task, demos_tag(demos)] + ([variant] if variant != "default" else []) + [f"s{seed}"]
+    return safe_id(parts)
+
+
+def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: str | None = None) -> list[Trial]:
+    """Every trial of the grid, each config resolved and checked (errors name the sweep file)."""
+    budget = effective_budget(sweep, budget_name, steps)
+    used_patterns: set[str] = set()
+    trials: list[Trial] = []
+    seen: dict[str, str] = {}  # trial id → its demos
+    for algo in sweep.algorithms:
+        entry = get_algo(algo)
+        variants = [v for v in sweep.variants if v.algorithms is None or algo in v.algorithms]
+        if not variants:
+            variants = [Variant("default", {})]
+        demo_sets = sweep.demos if entry.cls.uses_demos else ("none",)
+        for task, demos, variant, seed in itertools.product(sweep.tasks, demo_sets, variants, sweep.seeds):
+            where = f"sweep file {sweep.source}: {algo} on {task}, variant {variant.name}"
+            overrides = {**sweep.params.get("all", {}), **sweep.params.get(algo, {}), **variant.params}
+            try:
+                overrides = resolve_lambda(overrides, task, budget.steps)
+                params = entry.make_config(get_task(task), overrides)
+                scaled = scale_params(params, budget)
+                if scaled:
+                    overrides = {**overrides, **scaled}
+                    entry.make_config(get_task(task), overrides)
+            except HarnessError as e:
+                raise SweepError(f"{where}: {e}") from None
+            used_patterns.update(p for p in (*budget.scale, *budget.cap)
+                                 if any(fnmatch.fnmatchcase(f, p) for f in to_dict(params)))
+            tid = trial_id(algo, task, demos, variant.name, seed)
+            if tid in seen:
+                if seen[tid] != demos:  # e.g. two demo files with the same name in other folders
+                    raise SweepError(f"sweep file {sweep.source}: demos {seen[tid]!r} and {demos!r} give "
+                                     f"the same trial id {tid!r}; rename one of the files")
+                continue  # the same trial listed twice
+            seen[tid] = demos
+            run = RunConfig(
+                algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
+                eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,
+                checkpoint_every=budget.checkpoint_every, threads=sweep.resources.cpu,
+                device="cuda" if sweep.resources.gpu > 0 else "cpu",
+            )
+            trials.append(Trial(tid, algo, task, demos, seed, variant.name, _plain(overrides), run))
+    unused = [p for p in (*budget.scale, *budget.cap) if p not in used_patterns]
+    if unused:
+        raise SweepError(f"sweep file {sweep.source}: budgets.{budget_name}: {unused[0]!r} names no "
+                         f"parameter of {', '.join(sweep.algorithms)}")
+    return trials
+
+
+def _plain(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+def parse_only(texts: list[str]) -> dict[str, set[str]]:
+    """``["task=Hopper-v5,algo=asilfd|redq"]`` → {"task": {...}, "algo": {...}}: a trial is kept
+    when it matches every key, and a key when it matches one of its values."""
+    keys = ("algo", "task", "demos", "seed", "variant", "trial")
+    out: dict[str, set[str]] = {}
+    for text in texts:
+        for pair in filter(None, (p.strip() for p in text.split(","))):
+            key, sep, value = pair.partition("=")
+            key = key.strip()
+            if not sep or not value:
+                raise SweepError(f"--only {pair!r} is not of the form key=value (keys: {', '.join(keys)})")
+            if key not in keys:
+                raise SweepError(f"--only: unknown key {key!r}.{suggest(key, list(keys))}")
+            out.setdefault(key, set()).update(v.strip() for v in value.split("|"))
+    return out
+
+
+def select(trials: list[Trial], only: dict[str, set[str]]) -> list[Trial]:
+    def value(t: Trial, key: str) -> str:
+        return t.trial_id if key == "trial" else str(getattr(t, key))
+
+    for key, wanted in only.items():
+        present = {value(t, key) for t in trials}
+        missing = sorted(wanted - present)
+        if missing and key != "trial":
+            raise SweepError(f"--only {key}={missing[0]}: no trial has it.{suggest(missing[0], sorted(present))}")
+    return [t for t in trials if all(value(t, k) in wanted for k, wanted in only.items())]

@@ -1,0 +1,108 @@
+"""The package layout: no import cycles among the project's modules, and the reports without torch."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGES = ("algorithms", "baselines", "harness", "reports")
+# Packages a module may import inside a function: optional or slow to import.
+HEAVY = {"ray", "mlflow", "optuna", "minari", "torch", "gymnasium", "yaml", "matplotlib", "pandas", "scipy"}
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(REPO).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def project_modules() -> dict[str, Path]:
+    return {module_name(p): p for pkg in PACKAGES for p in sorted((REPO / pkg).rglob("*.py"))}
+
+
+def imports(path: Path, modules: dict[str, Path]) -> list[tuple[str, bool]]:
+    """(project module imported, whether inside a function) for every import of the file;
+    ``if TYPE_CHECKING:`` blocks do not count."""
+    tree = ast.parse(path.read_text())
+    out: list[tuple[str, bool]] = []
+
+    def visit(node: ast.AST, in_function: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and ast.unparse(child.test) == "TYPE_CHECKING":
+                continue
+            inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef))
+            names: list[str] = []
+            if isinstance(child, ast.Import):
+                names = [a.name for a in child.names]
+            elif isinstance(child, ast.ImportFrom) and child.module and child.level == 0:
+                # `from pkg import sub` imports the submodule when there is one
+                names = [f"{child.module}.{a.name}" if f"{child.module}.{a.name}" in modules else child.module
+                         for a in child.names]
+            out.extend((n, inner) for n in names if n in modules)
+            visit(child, inner)
+
+    visit(tree, False)
+    return out
+
+
+def test_no_import_cycles_even_through_imports_inside_functions():
+    modules = project_modules()
+    graph = {m: sorted({n for n, _ in imports(p, modules)} - {m}) for m, p in modules.items()}
+    state: dict[str, str] = {}
+    stack: list[str] = []
+
+    def dfs(m: str) -> None:
+        state[m] = "open"
+        stack.append(m)
+        for n in graph[m]:
+            if state.get(n) == "open":
+                cycle = [*stack[stack.index(n):], n]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if n not in state:
+                dfs(n)
+        stack.pop()
+        state[m] = "done"
+
+    for m in graph:
+        if m not in state:
+            dfs(m)
+
+
+def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
+    """A project module imported inside a function would hide a cycle or a start-up cost; only
+    the command modules defer the modules that pull in Ray or torch, and say so."""
+    deferred_ok = {  # importer → project modules it may import inside functions (heavy: ray / torch)
+        "harness.cli": {"harness.config", "harness.trainer", "harness.tune", "harness.registry"},
+        "harness.demos.cli": {"harness.demos.store", "harness.demos.loading", "harness.demos.generate",
+                              "harness.demos.minari"},
+        "harness.sweep.cli": {"harness.sweep.driver"},
+        "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf"},
+        "harness.tune": {"harness.registry", "harness.trainer"},
+    }
+    modules = project_modules()
+    for m, path in modules.items():
+        for n, in_function in imports(path, modules):
+            if in_function:
+                assert n in deferred_ok.get(m, set()), f"{m} imports {n} inside a function"
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                for inner in ast.walk(node):
+                    if isinstance(inner, ast.Import):
+                        roots = {a.name.split(".")[0] for a in inner.names}
+                    elif isinstance(inner, ast.ImportFrom) and inner.level == 0 and inner.module:
+                        roots = {inner.module.split(".")[0]}
+                    else:
+                        continue
+                    outside = roots - HEAVY - set(PACKAGES) - {"importlib"}
+                    assert not outside, f"{m}: {node.name} imports {sorted(outside)} inside a function"
+
+
+def test_reports_and_the_shared_modules_import_without_torch():
+    code = ("import sys, reports.pdf, reports.figures, reports.stats, reports.table1, reports.load, "
+            "harness.errors, harness.tasks, harness.rundir, harness.config, harness.sweep.budgets; "
+            "print(sorted(m for m in ('torch', 'gymnasium', 'harness.envs', 'harness.trainer') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
