@@ -3,7 +3,7 @@ experience buffer B_e.
 
 ``ReplayBuffer`` is preallocated numpy storage with uniform sampling, first-in first-out once
 full (Stable-Baselines3's layout). ``ExperienceBuffer`` decides which whole trajectories enter
-B_e, under one of two admission policies:
+B_e, under one of two admission policies (an ``Admission`` each):
 
 - ``authors`` (the authors' implementation, our default): a trajectory is admitted when its
   return beats the lowest of the best ``capacity`` returns seen so far, **or** beats a fixed
@@ -15,6 +15,7 @@ B_e, under one of two admission policies:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +24,7 @@ import torch
 
 from algorithms.base import Batch, Demonstrations, Transition
 
-ADMISSION_POLICIES = ("authors", "best_k")
+ADMISSION_POLICIES = ("authors", "best_k")  # AuthorsAdmission, BestKAdmission
 BATCH_FIELDS = Batch._fields
 
 
@@ -168,6 +169,126 @@ class _StoredTrajectory:
     data: dict[str, np.ndarray]
 
 
+class Admission(ABC):
+    """An admission policy of B_e: which trajectories enter, and what B_e then keeps in
+    ``storage`` (the buffer B_e samples from). ``return_sum`` and ``trajectory_count`` cover the
+    trajectories B_e holds."""
+
+    def __init__(self, storage: ReplayBuffer, capacity: int):
+        self.storage, self.capacity = storage, capacity
+        self.return_sum = 0.0
+        self.trajectory_count = 0
+
+    @property
+    @abstractmethod
+    def r_min(self) -> float:
+        """The lowest return the policy ranks against; −inf while empty."""
+
+    @property
+    def admission_bar(self) -> float:
+        """The return a new trajectory has to beat to be admitted."""
+        return self.r_min
+
+    @abstractmethod
+    def insert(self, episode_return: float, data: dict[str, np.ndarray]) -> int:
+        """Put a trajectory in; returns how many trajectories that evicted."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]: ...
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class AuthorsAdmission(Admission):
+    """The authors' code: beat the lowest of the best ``capacity`` returns seen so far, or the
+    fixed ``return_threshold``; admitted transitions stay for good."""
+
+    def __init__(self, storage: ReplayBuffer, capacity: int, return_threshold: float | None):
+        super().__init__(storage, capacity)
+        self.return_threshold = return_threshold
+        self.scores: list[float] = []  # the best `capacity` returns, descending
+
+    @property
+    def r_min(self) -> float:
+        """The lowest of the score list. A trajectory is also admitted above
+        ``return_threshold``, so the bar it really has to clear is ``admission_bar``."""
+        return min(self.scores) if self.scores else -np.inf
+
+    @property
+    def admission_bar(self) -> float:
+        return self.r_min if self.return_threshold is None else min(self.r_min, self.return_threshold)
+
+    def insert(self, episode_return: float, data: dict[str, np.ndarray]) -> int:
+        self.storage.extend(data)
+        self.scores = sorted([*self.scores, episode_return], reverse=True)[: self.capacity]
+        self.return_sum += episode_return
+        self.trajectory_count += 1
+        return 0
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"scores": list(self.scores), "return_sum": self.return_sum,
+                "trajectory_count": self.trajectory_count, "storage": self.storage.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.scores = [float(s) for s in state["scores"]]
+        self.storage.load_state_dict(state["storage"])
+        self.return_sum = float(state["return_sum"])
+        self.trajectory_count = int(state["trajectory_count"])
+
+
+class BestKAdmission(Admission):
+    """The paper's text: B_e holds the best ``capacity`` trajectories; a new one must beat the
+    lowest of them, which it then evicts."""
+
+    def __init__(self, storage: ReplayBuffer, capacity: int):
+        super().__init__(storage, capacity)
+        self.trajectories: list[_StoredTrajectory] = []
+
+    @property
+    def r_min(self) -> float:
+        return min(t.episode_return for t in self.trajectories) if self.trajectories else -np.inf
+
+    def insert(self, episode_return: float, data: dict[str, np.ndarray]) -> int:
+        self.trajectories.append(_StoredTrajectory(episode_return, data))
+        evicted = 0
+        if len(self.trajectories) > self.capacity:
+            worst = min(range(len(self.trajectories)), key=lambda i: self.trajectories[i].episode_return)
+            del self.trajectories[worst]
+            evicted = 1
+        self._rebuild_storage()
+        return evicted
+
+    def _rebuild_storage(self) -> None:
+        # B_e holds at most K·T transitions (10·1000), so rebuilding on change is cheap and
+        # keeps sampling a plain uniform draw over one array.
+        self.storage.size = self.storage.ptr = 0
+        for t in self.trajectories:
+            self.storage.extend(t.data)
+        self.return_sum = sum(t.episode_return for t in self.trajectories)
+        self.trajectory_count = len(self.trajectories)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "return_sum": self.return_sum,
+            "trajectory_count": self.trajectory_count,
+            "trajectories": [
+                {"episode_return": t.episode_return, **{k: torch.from_numpy(v) for k, v in t.data.items()}}
+                for t in self.trajectories
+            ],
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.trajectories = [
+            _StoredTrajectory(
+                float(t["episode_return"]),
+                {k: v.numpy() for k, v in t.items() if k != "episode_return"},
+            )
+            for t in state["trajectories"]
+        ]
+        self._rebuild_storage()
+
+
 class ExperienceBuffer:
     """B_e: demonstrations and the agent's own successful trajectories.
 
@@ -178,7 +299,7 @@ class ExperienceBuffer:
             (``best_k``); 10 in the authors' code.
         return_threshold: ``authors`` only: a trajectory whose return exceeds it is admitted
             whatever the score list says (r_max·T/scale in the authors' code; None: no such rule).
-        max_transitions: storage size for ``authors`` (1e6 in the authors' code).
+        max_transitions: storage size (1e6 in the authors' code).
     """
 
     def __init__(
@@ -193,15 +314,13 @@ class ExperienceBuffer:
         if policy not in ADMISSION_POLICIES:
             raise ValueError(f"B_e policy {policy!r} is not one of {ADMISSION_POLICIES}")
         self.policy = policy
-        self.capacity = capacity
-        self.return_threshold = return_threshold
         self.storage = ReplayBuffer(obs_dim, act_dim, max_transitions)
-        self.scores: list[float] = []  # authors: best `capacity` returns, descending
-        self.trajectories: list[_StoredTrajectory] = []  # best_k: what B_e holds
+        self.admission: Admission = (
+            AuthorsAdmission(self.storage, capacity, return_threshold) if policy == "authors"
+            else BestKAdmission(self.storage, capacity)
+        )
         self.insertions = 0
         self.evictions = 0
-        self.return_sum = 0.0  # over the trajectories B_e holds
-        self.trajectory_count = 0
 
     def __len__(self) -> int:
         return len(self.storage)
@@ -209,22 +328,18 @@ class ExperienceBuffer:
     @property
     def r_min(self) -> float:
         """The lowest return of the score list (``authors``) or of B_e (``best_k``); −inf while
-        empty. Under ``authors`` a trajectory is also admitted above ``return_threshold``, so
-        the bar it really has to clear is ``admission_bar``."""
-        if self.policy == "authors":
-            return min(self.scores) if self.scores else -np.inf
-        return min(t.episode_return for t in self.trajectories) if self.trajectories else -np.inf
+        empty. A trajectory has to beat ``admission_bar``."""
+        return self.admission.r_min
 
     @property
     def admission_bar(self) -> float:
         """The return a new trajectory has to beat to be admitted."""
-        if self.policy == "authors" and self.return_threshold is not None:
-            return min(self.r_min, self.return_threshold)
-        return self.r_min
+        return self.admission.admission_bar
 
     @property
     def mean_return(self) -> float:
-        return self.return_sum / self.trajectory_count if self.trajectory_count else float("nan")
+        count = self.admission.trajectory_count
+        return self.admission.return_sum / count if count else float("nan")
 
     @property
     def demo_share(self) -> float:
@@ -234,7 +349,7 @@ class ExperienceBuffer:
         """Put every demonstration trajectory into B_e unconditionally (Algorithm 1, line 1)."""
         for k in range(demos.num_episodes):
             data = demos.buffer_arrays(demos.episode_index == k)
-            self._insert(float(demos.episode_returns[k]), data, count_insertion=False)
+            self.evictions += self.admission.insert(float(demos.episode_returns[k]), data)
 
     def admits(self, episode_return: float) -> bool:
         return episode_return > self.admission_bar
@@ -243,63 +358,13 @@ class ExperienceBuffer:
         """Admit the trajectory if its return earns it; returns whether it was admitted."""
         if not self.admits(episode_return):
             return False
-        self._insert(episode_return, data, count_insertion=True)
+        self.insertions += 1
+        self.evictions += self.admission.insert(episode_return, data)
         return True
 
-    def _insert(self, episode_return: float, data: dict[str, np.ndarray], count_insertion: bool):
-        self.insertions += int(count_insertion)
-        if self.policy == "authors":
-            self.storage.extend(data)
-            self.scores = sorted([*self.scores, episode_return], reverse=True)[: self.capacity]
-            self.return_sum += episode_return
-            self.trajectory_count += 1
-            return
-        self.trajectories.append(_StoredTrajectory(episode_return, data))
-        if len(self.trajectories) > self.capacity:
-            worst = min(range(len(self.trajectories)), key=lambda i: self.trajectories[i].episode_return)
-            del self.trajectories[worst]
-            self.evictions += 1
-        self._rebuild_storage()
-
-    def _rebuild_storage(self) -> None:
-        # best_k holds at most K·T transitions (10·1000), so rebuilding on change is cheap and
-        # keeps sampling a plain uniform draw over one array.
-        self.storage.size = self.storage.ptr = 0
-        for t in self.trajectories:
-            self.storage.extend(t.data)
-        self.return_sum = sum(t.episode_return for t in self.trajectories)
-        self.trajectory_count = len(self.trajectories)
-
     def state_dict(self) -> dict[str, Any]:
-        state: dict[str, Any] = {
-            "scores": list(self.scores),
-            "insertions": self.insertions,
-            "evictions": self.evictions,
-            "return_sum": self.return_sum,
-            "trajectory_count": self.trajectory_count,
-        }
-        if self.policy == "authors":
-            state["storage"] = self.storage.state_dict()
-        else:
-            state["trajectories"] = [
-                {"episode_return": t.episode_return, **{k: torch.from_numpy(v) for k, v in t.data.items()}}
-                for t in self.trajectories
-            ]
-        return state
+        return {"insertions": self.insertions, "evictions": self.evictions, **self.admission.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.scores = [float(s) for s in state["scores"]]
         self.insertions, self.evictions = int(state["insertions"]), int(state["evictions"])
-        if self.policy == "authors":
-            self.storage.load_state_dict(state["storage"])
-            self.return_sum = float(state["return_sum"])
-            self.trajectory_count = int(state["trajectory_count"])
-        else:
-            self.trajectories = [
-                _StoredTrajectory(
-                    float(t["episode_return"]),
-                    {k: v.numpy() for k, v in t.items() if k != "episode_return"},
-                )
-                for t in state["trajectories"]
-            ]
-            self._rebuild_storage()
+        self.admission.load_state_dict(state)

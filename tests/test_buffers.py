@@ -42,7 +42,7 @@ def test_authors_policy_never_removes_and_tracks_best_scores():
     assert be.r_min == 10.0
     assert not be.offer(5.0, trajectory(5.0))
     assert be.offer(15.0, trajectory(15.0))  # beats 10: the score list becomes [20, 15]
-    assert be.r_min == 15.0 and be.scores == [20.0, 15.0]
+    assert be.r_min == 15.0 and be.admission.scores == [20.0, 15.0]
     assert len(be) == 15 and be.evictions == 0, "transitions are never removed"
     # The fixed threshold admits a trajectory the score list would not... when it is above it.
     be2 = ExperienceBuffer(2, 1, policy="authors", capacity=2, return_threshold=50.0)
@@ -92,6 +92,29 @@ def test_experience_buffer_state_round_trip(policy):
     assert (restored.r_min, restored.insertions, restored.evictions, len(restored)) == (
         be.r_min, be.insertions, be.evictions, len(be))
     np.testing.assert_array_equal(restored.storage.obs[: len(be)], be.storage.obs[: len(be)])
+
+
+# The keys checkpoints written before the admission policies became classes hold, per policy.
+OLD_STATE_KEYS = {
+    "authors": {"scores", "insertions", "evictions", "return_sum", "trajectory_count", "storage"},
+    "best_k": {"scores", "insertions", "evictions", "return_sum", "trajectory_count", "trajectories"},
+}
+
+
+@pytest.mark.parametrize("policy", ["authors", "best_k"])
+def test_checkpoints_of_the_earlier_layout_still_load(policy):
+    be = ExperienceBuffer(2, 1, policy=policy, capacity=2, return_threshold=None)
+    for r in (1.0, 3.0, 2.0):
+        be.offer(r, trajectory(r))
+    state = be.state_dict()
+    # best_k's checkpoints used to carry an empty score list too; it is ignored on load.
+    old = {"scores": [], **state} if policy == "best_k" else state
+    assert set(old) == OLD_STATE_KEYS[policy]
+    restored = ExperienceBuffer(2, 1, policy=policy, capacity=2, return_threshold=None)
+    restored.load_state_dict(old)
+    assert (restored.r_min, restored.admission_bar, restored.mean_return, restored.insertions,
+            restored.evictions) == (be.r_min, be.admission_bar, be.mean_return, be.insertions, be.evictions)
+    assert restored.r_min == 2.0  # the best two of 1, 3, 2
 
 
 def test_trajectory_buffer_return_and_state():
