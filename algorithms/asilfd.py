@@ -31,8 +31,8 @@ import torch
 
 from algorithms.actor_critic import ActorCritic, ActorCriticConfig, normalised_q_bc_loss
 from algorithms.base import Batch, Demonstrations, Transition
-from algorithms.buffers import ADMISSION_POLICIES, ExperienceBuffer, TrajectoryBuffer, to_batch
-from algorithms.schedules import LambdaSchedule
+from algorithms.buffers import ExperienceBuffer, ExperienceBufferConfig, TrajectoryBuffer, to_batch
+from algorithms.schedules import LambdaConfig, LambdaSchedule
 
 POLICY_LOSSES = ("normalised", "raw")
 
@@ -46,33 +46,16 @@ AUTHORS_TASK_DEFAULTS: dict[str, dict[str, float]] = {
 
 
 @dataclass(frozen=True)
-class ASILfDConfig(ActorCriticConfig):
+class ASILfDConfig(ExperienceBufferConfig, LambdaConfig, ActorCriticConfig):
+    """The shared update's settings, λ's (``LambdaConfig``), B_e's (``ExperienceBufferConfig``)
+    and these."""
+
     ratio: float = 0.25
     """α, the share of each mini-batch drawn from B_e"""
     constraint: bool = True
     """the policy constraint λ·(π(s) − a)²; False gives λ ≡ 0 (the paper's Figure 5 ablation)"""
     policy_loss: str = "normalised"
     """'normalised' (authors: Q term divided by mean|Q̄|) or 'raw' (the paper's Eq. 17)"""
-    lambda_schedule: str = "step"
-    """λ schedule: step (authors), linear, exponential, cosine, constant"""
-    lambda0: float = 1.0
-    """λ at the first step"""
-    lambda_min: float = 0.2
-    """λ floor (task defaults: Hopper 0.2, Walker2d 0.1, Ant 0.1, HalfCheetah 0.0)"""
-    lambda_decrement: float = 0.02
-    """step schedule: drop of λ each interval"""
-    lambda_interval: int = 1000
-    """step schedule: environment steps between drops"""
-    lambda_horizon: int = 200_000
-    """linear/exponential/cosine schedules: steps from λ₀ to λ_min"""
-    be_policy: str = "authors"
-    """B_e admission: 'authors' (score list or fixed threshold, never evicts) or 'best_k' (paper)"""
-    be_capacity: int = 10
-    """K: returns tracked (authors) or trajectories kept (best_k)"""
-    be_return_threshold: float | None = 6.918 * 1000 / 4
-    """authors' policy: admit any trajectory whose return exceeds this (None: no such rule)"""
-    be_max_transitions: int = 1_000_000
-    """B_e storage for the authors' policy"""
     authors_trajectory_bug: bool = False
     """fidelity switch: clear B_ς only on admission, as the authors' code does (see docstring)"""
 
@@ -82,23 +65,13 @@ class ASILfDConfig(ActorCriticConfig):
             raise ValueError(f"ratio must be in [0, 1), got {self.ratio}")
         if self.policy_loss not in POLICY_LOSSES:
             raise ValueError(f"policy_loss {self.policy_loss!r} is not one of {POLICY_LOSSES}")
-        if self.be_policy not in ADMISSION_POLICIES:
-            raise ValueError(f"be_policy {self.be_policy!r} is not one of {ADMISSION_POLICIES}")
-        if self.be_capacity < 1 or self.be_max_transitions < 1:
-            raise ValueError("be_capacity and be_max_transitions must be at least 1")
+        self.check_experience_buffer()
         self.schedule()  # validates the schedule fields
 
     def schedule(self) -> LambdaSchedule:
         if not self.constraint:
-            return LambdaSchedule(kind="constant", lambda0=0.0, lambda_min=0.0)
-        return LambdaSchedule(
-            kind=self.lambda_schedule,
-            lambda0=self.lambda0,
-            lambda_min=self.lambda_min,
-            decrement=self.lambda_decrement,
-            interval=self.lambda_interval,
-            horizon=self.lambda_horizon,
-        )
+            return LambdaSchedule(LambdaConfig(lambda_schedule="constant", lambda0=0.0, lambda_min=0.0))
+        return LambdaSchedule(self)
 
 
 class ASILfD(ActorCritic):
@@ -111,14 +84,7 @@ class ASILfD(ActorCritic):
                  device: str | torch.device = "cpu"):
         super().__init__(obs_dim, act_dim, act_limit, cfg, seed, device)
         self.lambda_schedule = cfg.schedule()
-        self.experience = ExperienceBuffer(
-            obs_dim,
-            act_dim,
-            policy=cfg.be_policy,
-            capacity=cfg.be_capacity,
-            return_threshold=cfg.be_return_threshold,
-            max_transitions=cfg.be_max_transitions,
-        )
+        self.experience = ExperienceBuffer(obs_dim, act_dim, cfg)
         self.trajectory = TrajectoryBuffer()
         self.experience_batch_size = round(cfg.ratio * cfg.batch_size)
 

@@ -289,35 +289,37 @@ class BestKAdmission(Admission):
         self._rebuild_storage()
 
 
+@dataclass(frozen=True)
+class ExperienceBufferConfig:
+    """B_e's settings, as fields of a method's config (``ASILfDConfig`` inherits them)."""
+
+    be_policy: str = "authors"
+    """B_e admission: 'authors' (score list or fixed threshold, never evicts) or 'best_k' (paper)"""
+    be_capacity: int = 10
+    """K: returns tracked (authors) or trajectories kept (best_k)"""
+    be_return_threshold: float | None = 6.918 * 1000 / 4
+    """authors' policy: admit any trajectory whose return exceeds this (r_max·T/scale; the
+    authors' Hopper value, per task in A-SILfD's task defaults; None: no such rule)"""
+    be_max_transitions: int = 1_000_000
+    """B_e storage (1e6 in the authors' code)"""
+
+    def check_experience_buffer(self) -> None:
+        if self.be_policy not in ADMISSION_POLICIES:
+            raise ValueError(f"be_policy {self.be_policy!r} is not one of {ADMISSION_POLICIES}")
+        if self.be_capacity < 1 or self.be_max_transitions < 1:
+            raise ValueError("be_capacity and be_max_transitions must be at least 1")
+
+
 class ExperienceBuffer:
-    """B_e: demonstrations and the agent's own successful trajectories.
+    """B_e: demonstrations and the agent's own successful trajectories (transition sizes
+    ``obs_dim``, ``act_dim``; settings ``cfg``)."""
 
-    Args:
-        obs_dim, act_dim: transition sizes.
-        policy: ``authors`` or ``best_k`` (see the module docstring).
-        capacity: K, the number of returns tracked (``authors``) or of trajectories kept
-            (``best_k``); 10 in the authors' code.
-        return_threshold: ``authors`` only: a trajectory whose return exceeds it is admitted
-            whatever the score list says (r_max·T/scale in the authors' code; None: no such rule).
-        max_transitions: storage size (1e6 in the authors' code).
-    """
-
-    def __init__(
-        self,
-        obs_dim: int,
-        act_dim: int,
-        policy: str = "authors",
-        capacity: int = 10,
-        return_threshold: float | None = None,
-        max_transitions: int = 1_000_000,
-    ):
-        if policy not in ADMISSION_POLICIES:
-            raise ValueError(f"B_e policy {policy!r} is not one of {ADMISSION_POLICIES}")
-        self.policy = policy
-        self.storage = ReplayBuffer(obs_dim, act_dim, max_transitions)
+    def __init__(self, obs_dim: int, act_dim: int, cfg: ExperienceBufferConfig):
+        cfg.check_experience_buffer()
+        self.storage = ReplayBuffer(obs_dim, act_dim, cfg.be_max_transitions)
         self.admission: Admission = (
-            AuthorsAdmission(self.storage, capacity, return_threshold) if policy == "authors"
-            else BestKAdmission(self.storage, capacity)
+            AuthorsAdmission(self.storage, cfg.be_capacity, cfg.be_return_threshold) if cfg.be_policy == "authors"
+            else BestKAdmission(self.storage, cfg.be_capacity)
         )
         self.insertions = 0
         self.evictions = 0

@@ -3,8 +3,8 @@ import pytest
 import torch
 
 from algorithms.base import Transition
-from algorithms.buffers import ExperienceBuffer, ReplayBuffer, TrajectoryBuffer
-from algorithms.schedules import LambdaSchedule
+from algorithms.buffers import ExperienceBuffer, ExperienceBufferConfig, ReplayBuffer, TrajectoryBuffer
+from algorithms.schedules import LambdaConfig, LambdaSchedule
 
 
 def trajectory(episode_return: float, length: int = 5, obs_dim: int = 2, act_dim: int = 1):
@@ -20,7 +20,7 @@ def trajectory(episode_return: float, length: int = 5, obs_dim: int = 2, act_dim
 
 
 def test_best_k_evicts_the_worst_trajectory_and_counts():
-    be = ExperienceBuffer(2, 1, policy="best_k", capacity=3)
+    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy="best_k", be_capacity=3))
     assert be.r_min == -np.inf
     for r in (10.0, 30.0, 20.0):
         assert be.offer(r, trajectory(r))
@@ -37,7 +37,7 @@ def test_best_k_evicts_the_worst_trajectory_and_counts():
 
 
 def test_authors_policy_never_removes_and_tracks_best_scores():
-    be = ExperienceBuffer(2, 1, policy="authors", capacity=2, return_threshold=100.0)
+    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy="authors", be_capacity=2, be_return_threshold=100.0))
     assert be.offer(10.0, trajectory(10.0)) and be.offer(20.0, trajectory(20.0))
     assert be.r_min == 10.0
     assert not be.offer(5.0, trajectory(5.0))
@@ -45,7 +45,7 @@ def test_authors_policy_never_removes_and_tracks_best_scores():
     assert be.r_min == 15.0 and be.admission.scores == [20.0, 15.0]
     assert len(be) == 15 and be.evictions == 0, "transitions are never removed"
     # The fixed threshold admits a trajectory the score list would not... when it is above it.
-    be2 = ExperienceBuffer(2, 1, policy="authors", capacity=2, return_threshold=50.0)
+    be2 = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy="authors", be_capacity=2, be_return_threshold=50.0))
     for r in (200.0, 300.0):
         be2.offer(r, trajectory(r))
     assert not be2.offer(40.0, trajectory(40.0))
@@ -63,7 +63,7 @@ def test_demo_share_and_demonstrations_are_not_insertions():
         terminals=np.zeros(n, bool), episode_index=np.array([0, 0, 1, 1]),
         episode_returns=np.array([2.0, 2.0]), episode_lengths=np.array([2, 2]),
     )
-    be = ExperienceBuffer(2, 1, policy="best_k", capacity=10)
+    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy="best_k", be_capacity=10))
     be.add_demonstrations(demos)
     assert be.insertions == 0 and len(be) == 4 and be.demo_share == 1.0
     be.offer(3.0, trajectory(3.0, length=4))
@@ -83,11 +83,11 @@ def test_replay_buffer_wraps_and_round_trips_state():
 
 @pytest.mark.parametrize("policy", ["authors", "best_k"])
 def test_experience_buffer_state_round_trip(policy):
-    be = ExperienceBuffer(2, 1, policy=policy, capacity=2, return_threshold=None)
+    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
     for r in (1.0, 3.0, 2.0):
         be.offer(r, trajectory(r))
     state = be.state_dict()
-    restored = ExperienceBuffer(2, 1, policy=policy, capacity=2, return_threshold=None)
+    restored = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
     restored.load_state_dict(state)
     assert (restored.r_min, restored.insertions, restored.evictions, len(restored)) == (
         be.r_min, be.insertions, be.evictions, len(be))
@@ -103,14 +103,14 @@ OLD_STATE_KEYS = {
 
 @pytest.mark.parametrize("policy", ["authors", "best_k"])
 def test_checkpoints_of_the_earlier_layout_still_load(policy):
-    be = ExperienceBuffer(2, 1, policy=policy, capacity=2, return_threshold=None)
+    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
     for r in (1.0, 3.0, 2.0):
         be.offer(r, trajectory(r))
     state = be.state_dict()
     # best_k's checkpoints used to carry an empty score list too; it is ignored on load.
     old = {"scores": [], **state} if policy == "best_k" else state
     assert set(old) == OLD_STATE_KEYS[policy]
-    restored = ExperienceBuffer(2, 1, policy=policy, capacity=2, return_threshold=None)
+    restored = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
     restored.load_state_dict(old)
     assert (restored.r_min, restored.admission_bar, restored.mean_return, restored.insertions,
             restored.evictions) == (be.r_min, be.admission_bar, be.mean_return, be.insertions, be.evictions)
@@ -129,15 +129,16 @@ def test_trajectory_buffer_return_and_state():
 
 
 def test_lambda_schedules():
-    step = LambdaSchedule("step", lambda0=1.0, lambda_min=0.2, decrement=0.02, interval=1000)
+    step = LambdaSchedule(LambdaConfig("step", lambda0=1.0, lambda_min=0.2, lambda_decrement=0.02,
+                                       lambda_interval=1000))
     assert step(0) == 1.0 and step(999) == 1.0 and step(1000) == pytest.approx(0.98)
     assert step(10**6) == 0.2
-    linear = LambdaSchedule("linear", lambda0=1.0, lambda_min=0.0, horizon=100)
+    linear = LambdaSchedule(LambdaConfig("linear", lambda0=1.0, lambda_min=0.0, lambda_horizon=100))
     assert linear(50) == pytest.approx(0.5) and linear(1000) == 0.0
-    cosine = LambdaSchedule("cosine", lambda0=1.0, lambda_min=0.0, horizon=100)
+    cosine = LambdaSchedule(LambdaConfig("cosine", lambda0=1.0, lambda_min=0.0, lambda_horizon=100))
     assert cosine(50) == pytest.approx(0.5) and cosine(100) == pytest.approx(0.0)
-    expo = LambdaSchedule("exponential", lambda0=1.0, lambda_min=0.1, horizon=100)
+    expo = LambdaSchedule(LambdaConfig("exponential", lambda0=1.0, lambda_min=0.1, lambda_horizon=100))
     assert 0.1 < expo(50) < 1.0 and expo(0) == 1.0
-    assert LambdaSchedule("constant", lambda0=0.3)(10**6) == 0.3
+    assert LambdaSchedule(LambdaConfig("constant", lambda0=0.3))(10**6) == 0.3
     with pytest.raises(ValueError, match="not one of"):
-        LambdaSchedule("sawtooth")
+        LambdaSchedule(LambdaConfig("sawtooth"))
