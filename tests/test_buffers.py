@@ -81,13 +81,19 @@ def test_replay_buffer_wraps_and_round_trips_state():
     assert (other.ptr, other.size) == (rb.ptr, rb.size)
 
 
+def small_buffer(policy: str, returns: tuple[float, ...] = ()) -> ExperienceBuffer:
+    """B_e of capacity 2 without the fixed threshold, offered a trajectory of each return."""
+    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
+    for r in returns:
+        be.offer(r, trajectory(r))
+    return be
+
+
 @pytest.mark.parametrize("policy", ["authors", "best_k"])
 def test_experience_buffer_state_round_trip(policy):
-    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
-    for r in (1.0, 3.0, 2.0):
-        be.offer(r, trajectory(r))
+    be = small_buffer(policy, returns=(1.0, 3.0, 2.0))
     state = be.state_dict()
-    restored = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
+    restored = small_buffer(policy)
     restored.load_state_dict(state)
     assert (restored.r_min, restored.insertions, restored.evictions, len(restored)) == (
         be.r_min, be.insertions, be.evictions, len(be))
@@ -103,14 +109,12 @@ OLD_STATE_KEYS = {
 
 @pytest.mark.parametrize("policy", ["authors", "best_k"])
 def test_checkpoints_of_the_earlier_layout_still_load(policy):
-    be = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
-    for r in (1.0, 3.0, 2.0):
-        be.offer(r, trajectory(r))
+    be = small_buffer(policy, returns=(1.0, 3.0, 2.0))
     state = be.state_dict()
     # best_k's checkpoints used to carry an empty score list too; it is ignored on load.
     old = {"scores": [], **state} if policy == "best_k" else state
     assert set(old) == OLD_STATE_KEYS[policy]
-    restored = ExperienceBuffer(2, 1, ExperienceBufferConfig(be_policy=policy, be_capacity=2, be_return_threshold=None))
+    restored = small_buffer(policy)
     restored.load_state_dict(old)
     assert (restored.r_min, restored.admission_bar, restored.mean_return, restored.insertions,
             restored.evictions) == (be.r_min, be.admission_bar, be.mean_return, be.insertions, be.evictions)

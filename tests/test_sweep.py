@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from harness.rundir import demos_tag, safe_id
+from harness.sweep import grid
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import expand, load_sweep, parse_only, select
 
@@ -253,3 +255,14 @@ def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_p
     assert sorted(again.finished) == sorted(trials)
     with pytest.raises(SweepError, match="already holds sweep resume: continue it with --resume"):
         run_sweep(str(sweep_file), SweepOptions(storage=str(storage)))
+
+
+def test_trial_and_run_ids_keep_the_rule_sweeps_were_started_with():
+    """Run directories of sweeps started before the layout change are found by these ids."""
+    assert grid.trial_id("asilfd", "Hopper-v5", "expert", "default", 10) == "asilfd_Hopper-v5_expert_s10"
+    assert grid.trial_id("asilfd", "Hopper-v5", "expert", "ratio=0.5", 20) == "asilfd_Hopper-v5_expert_ratio=0.5_s20"
+    assert grid.trial_id("redq", "Ant-v5", "/data/my demos/x.npz", "default", 1) == "redq_Ant-v5_x_s1"
+    assert grid.trial_id("td3", "Hopper-v5", "minari:ns/hopper-v0", "a b", 3) == (
+        "td3_Hopper-v5_minari-ns-hopper-v0_a-b_s3")
+    assert safe_id(["asilfd", "Hopper-v5", demos_tag("minari:ns/hopper-v0"), "s10", "20260101-000000"]) == (
+        "asilfd_Hopper-v5_minari-ns-hopper-v0_s10_20260101-000000")
