@@ -13,8 +13,10 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
+from harness.config import RunConfig, build, parse_overrides, read_yaml
 from harness.errors import HarnessError
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
+from harness.tune import resolve_lambda
 
 # name → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -29,8 +31,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``harness run``'s options."""
-    from harness.config import RunConfig
-
     d = RunConfig()
     parser.add_argument("--algo", help=f"algorithm (see `harness algos`; default {d.algo})")
     parser.add_argument("--task", help=f"task: Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5 (default {d.task})")
@@ -57,8 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main_run(args: argparse.Namespace) -> int:
-    from harness.config import RunConfig, build, parse_overrides, read_yaml
-    from harness.trainer import Trainer
+    from harness.trainer import Trainer  # torch: not for the commands that never train (report)
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
@@ -85,8 +84,6 @@ def main_run(args: argparse.Namespace) -> int:
         run = build(RunConfig, {**file_values, **cli_values}, where=str(args.config or "options"))
         overrides = {**overrides, **parse_overrides(args.set)}
         if "lambda" in overrides:  # `--set lambda=tuned`: the λ schedule of `harness tune lambda`
-            from harness.tune import resolve_lambda
-
             overrides = resolve_lambda(overrides, run.task, run.steps)
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
@@ -105,7 +102,7 @@ def main_run(args: argparse.Namespace) -> int:
 
 
 def main_algos(args: argparse.Namespace) -> int:
-    from harness.registry import ALGORITHMS
+    from harness.registry import ALGORITHMS  # imports every method, and torch
 
     width = max(map(len, ALGORITHMS))
     for name, entry in ALGORITHMS.items():

@@ -73,13 +73,11 @@ def test_no_import_cycles_even_through_imports_inside_functions():
 def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     """A project module imported inside a function would hide a cycle or a start-up cost; only
     the command modules defer the modules that pull in Ray or torch, and say so."""
-    deferred_ok = {  # importer → project modules it may import inside functions (heavy: ray / torch)
-        "harness.cli": {"harness.config", "harness.trainer", "harness.tune", "harness.registry"},
-        "harness.demos.cli": {"harness.demos.store", "harness.demos.loading", "harness.demos.generate",
-                              "harness.demos.minari"},
-        "harness.sweep.cli": {"harness.sweep.driver"},
-        "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf"},
-        "harness.tune": {"harness.registry", "harness.trainer"},
+    deferred_ok = {  # importer → project modules it may import inside functions
+        "harness.cli": {"harness.trainer", "harness.registry"},  # torch: `harness report` runs without it
+        "harness.sweep.cli": {"harness.sweep.driver"},  # Ray, only when a sweep runs
+        "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf"},  # matplotlib, pandas
+        "harness.tune": {"harness.registry", "harness.trainer"},  # torch: tuned-λ files are read without it
     }
     modules = project_modules()
     for m, path in modules.items():

@@ -20,13 +20,14 @@ from pathlib import Path
 from harness.config import parse_overrides
 from harness.demos.errors import DemoError
 from harness.demos.fetch import fetch_sources
+from harness.demos.generate import generate_demos
+from harness.demos.loading import load_demos
+from harness.demos.minari import export_minari
 from harness.demos.naming import FOLDERS, PAPER_QUALITIES, resolve_demos_dir
 from harness.demos.sources import resolve_base_url, select_sources
+from harness.demos.store import ensure_demos, import_demos, inventory
 from harness.errors import HarnessError
 from harness.tasks import TASKS, get_task
-
-# The demos package's loaders and the trainer import torch: the actions import them when they
-# run, so that building the `harness` parser stays fast.
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -132,8 +133,6 @@ def main_fetch(args: argparse.Namespace) -> int:
 
 
 def main_import(args: argparse.Namespace) -> int:
-    from harness.demos.store import import_demos
-
     task = get_task(args.task)
     path, demos = import_demos(args.file, task, args.quality, args.name, _demos_dir(args), args.replace)
     name = args.name or args.quality
@@ -144,8 +143,6 @@ def main_import(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- list, show
 def main_list(args: argparse.Namespace) -> int:
-    from harness.demos.store import inventory
-
     task = get_task(args.task) if args.task else None
     demos_dir = _demos_dir(args)
     entries = inventory(demos_dir, task)
@@ -184,9 +181,6 @@ def _show(title: str, demos, lines: list[str]) -> None:
 
 
 def main_show(args: argparse.Namespace) -> int:
-    from harness.demos.loading import load_demos
-    from harness.demos.store import inventory
-
     demos_dir = _demos_dir(args)
     task = get_task(args.task) if args.task else None
     entries = inventory(demos_dir, task, name=args.name)
@@ -221,8 +215,6 @@ def main_show(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- generate, export
 def main_generate(args: argparse.Namespace) -> int:
-    from harness.demos.generate import generate_demos
-
     result = generate_demos(
         get_task(args.task), algo=args.algo, steps=args.steps, seed=args.seed, episodes=args.episodes,
         eval_every=args.eval_every, eval_episodes=args.eval_episodes, overrides=parse_overrides(args.set),
@@ -236,9 +228,6 @@ def main_generate(args: argparse.Namespace) -> int:
 
 
 def main_export_minari(args: argparse.Namespace) -> int:
-    from harness.demos.minari import export_minari
-    from harness.demos.store import ensure_demos
-
     task = get_task(args.task)
     demos = ensure_demos(args.name, task, _demos_dir(args), fetch=not args.no_fetch)
     path = export_minari(demos, task, args.dataset_id, description=args.description,
