@@ -26,7 +26,7 @@ CHUNK = 100_000
 def measure(algo_name: str, task_name: str, fill: int) -> None:
     import torch
 
-    from harness.envs import get_task
+    from harness.tasks import get_task
     from harness.files import atomic_torch_save
     from harness.registry import get_algo
 
@@ -68,7 +68,7 @@ def main() -> None:
     if args.child:
         measure(*args.child, args.fill)
         return
-    from harness.envs import TASKS
+    from harness.tasks import TASKS
 
     tasks = list(TASKS) if args.tasks == "all" else args.tasks.split(",")
     print("| algorithm | task | transitions in B_m | peak RSS (GiB) | checkpoint (MiB) |")

@@ -33,9 +33,10 @@ from torch import nn
 from algorithms.networks import CriticEnsemble, mlp
 from algorithms.precision import PRECISIONS
 from harness.demos import load_demos
-from harness.envs import get_task, make_env
+from harness.envs import make_env
 from harness.probe import PRETRAIN_FIELDS, OnlineLoop
 from harness.registry import ALGORITHMS
+from harness.tasks import get_task
 
 OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
 

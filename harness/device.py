@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from harness.config import DEVICE_HELP, DEVICE_PATTERN
-from harness.envs import HarnessError
+from harness.errors import HarnessError
 
 
 def resolve_device(name: str) -> torch.device:

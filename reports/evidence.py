@@ -30,7 +30,7 @@ import pandas as pd
 import yaml
 from scipy.stats import mannwhitneyu
 
-from harness.envs import TASKS
+from harness.tasks import TASKS
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
 
 WINDOWS = ((10_000, 20_000), (20_000, 31_100))

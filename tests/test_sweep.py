@@ -15,9 +15,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.sweep import SweepError, expand, load_sweep, parse_only, select
+from harness.rundir import demos_tag, safe_id
+from harness.sweep import grid
+from harness.sweep.errors import SweepError
+from harness.sweep.grid import expand, load_sweep, parse_only, select
 
-DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
 TINY = {"hidden": [16, 16], "num_critics": 2, "batch_size": 32, "start_steps": 100}
 BUDGET = {"steps": 600, "eval_every": 200, "eval_episodes": 1, "checkpoint_every": 300}
 
@@ -144,12 +146,12 @@ def _check_metric_steps(client, run, run_dir: Path) -> None:
 
 
 @pytest.mark.slow
-def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_session, tmp_path):
-    from harness.sweep_driver import SweepOptions, run_sweep
+def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_session, tmp_path, demos_dir):
+    from harness.sweep.driver import SweepOptions, run_sweep
 
     crash_once = "asilfd_Hopper-v5_expert_ratio=0.25_s2"
     always = "asilfd_Hopper-v5_expert_ratio=0.5_s1"
-    options = SweepOptions(storage=str(tmp_path / "results"), demos_dir=str(DEMOS), max_failures=1,
+    options = SweepOptions(storage=str(tmp_path / "results"), demos_dir=str(demos_dir), max_failures=1,
                            test_failures={"test_fail_once": [crash_once], "test_fail_always": [always]})
     outcome = run_sweep(str(write_sweep(tmp_path / "tiny.yaml")), options)
     sweep_dir = tmp_path / "results" / "tiny"
@@ -198,8 +200,8 @@ def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_
 
 
 @pytest.mark.slow
-def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_path):
-    from harness.sweep_driver import SweepOptions, run_sweep
+def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_path, demos_dir):
+    from harness.sweep.driver import SweepOptions, run_sweep
 
     sweep_file = write_sweep(tmp_path / "resume.yaml", name="resume", seeds=[1, 2, 3], variants=None,
                              budgets={"tiny": {**BUDGET, "steps": 800}})
@@ -207,7 +209,7 @@ def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_p
     sweep_dir = storage / "resume"
     driver = subprocess.Popen(
         [sys.executable, "-m", "harness.cli", "sweep", str(sweep_file), "--storage", str(storage),
-         "--demos-dir", str(DEMOS), "--max-concurrent", "1"],
+         "--demos-dir", str(demos_dir), "--max-concurrent", "1"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
         env={k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"},
     )
@@ -253,3 +255,14 @@ def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_p
     assert sorted(again.finished) == sorted(trials)
     with pytest.raises(SweepError, match="already holds sweep resume: continue it with --resume"):
         run_sweep(str(sweep_file), SweepOptions(storage=str(storage)))
+
+
+def test_trial_and_run_ids_keep_the_rule_sweeps_were_started_with():
+    """Run directories of sweeps started before the layout change are found by these ids."""
+    assert grid.trial_id("asilfd", "Hopper-v5", "expert", "default", 10) == "asilfd_Hopper-v5_expert_s10"
+    assert grid.trial_id("asilfd", "Hopper-v5", "expert", "ratio=0.5", 20) == "asilfd_Hopper-v5_expert_ratio=0.5_s20"
+    assert grid.trial_id("redq", "Ant-v5", "/data/my demos/x.npz", "default", 1) == "redq_Ant-v5_x_s1"
+    assert grid.trial_id("td3", "Hopper-v5", "minari:ns/hopper-v0", "a b", 3) == (
+        "td3_Hopper-v5_minari-ns-hopper-v0_a-b_s3")
+    assert safe_id(["asilfd", "Hopper-v5", demos_tag("minari:ns/hopper-v0"), "s10", "20260101-000000"]) == (
+        "asilfd_Hopper-v5_minari-ns-hopper-v0_s10_20260101-000000")
