@@ -26,9 +26,9 @@ CHUNK = 100_000
 def measure(algo_name: str, task_name: str, fill: int) -> None:
     import torch
 
-    from harness.tasks import get_task
     from harness.files import atomic_torch_save
     from harness.registry import get_algo
+    from harness.tasks import get_task
 
     torch.set_num_threads(1)
     task = get_task(task_name)

@@ -21,8 +21,8 @@ import torch
 from algorithms.base import Algorithm, Demonstrations, Transition
 from algorithms.precision import update_precision
 from harness.envs import make_env
-from harness.tasks import get_task
 from harness.registry import get_algo
+from harness.tasks import get_task
 
 PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")
 """config fields that count offline steps before online training"""

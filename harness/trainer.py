@@ -126,8 +126,10 @@ class Trainer:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def create(cls, run: RunConfig, overrides: dict[str, Any], run_dir: Path, **kwargs) -> Trainer:
-        """A new run in a new (or empty) directory."""
+    def create(cls, run: RunConfig, overrides: dict[str, Any], run_dir: Path,
+               demos: Demonstrations | None = None, **kwargs) -> Trainer:
+        """A new run in a new (or empty) directory. ``demos``: the run's demonstrations, already
+        loaded (a sweep's driver ships them to its workers); None loads them here."""
         run_dir = Path(run_dir)
         if run_dir.exists() and any(run_dir.iterdir()):
             raise HarnessError(
@@ -138,7 +140,8 @@ class Trainer:
         entry = get_algo(run.algo)
         params = entry.make_config(task, overrides)
         # Bad demonstrations fail here, before anything is written.
-        demos = load_run_demos(run) if entry.cls.uses_demos else None
+        if demos is None and entry.cls.uses_demos:
+            demos = load_run_demos(run)
         trainer = cls(run, params, run_dir, **kwargs)  # builds the algorithm: its errors come first too
         trainer.demos = demos
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -146,12 +149,15 @@ class Trainer:
         return trainer
 
     @classmethod
-    def resume(cls, run_dir: Path, steps: int | None = None, **kwargs) -> Trainer:
-        """Reopen a run directory; ``steps`` extends (or restates) the run's budget."""
+    def resume(cls, run_dir: Path, steps: int | None = None, demos: Demonstrations | None = None,
+               **kwargs) -> Trainer:
+        """Reopen a run directory; ``steps`` extends (or restates) the run's budget; ``demos`` as
+        for ``create`` (only a run that died before pre-training needs them)."""
         run, params = read_run_config(run_dir)
         if steps is not None:
             run = replace(run, steps=steps)
         trainer = cls(run, params, Path(run_dir), **kwargs)
+        trainer.demos = demos
         checkpoint = Path(run_dir) / CHECKPOINT_FILE
         if checkpoint.exists():
             trainer.load_checkpoint(checkpoint)  # fails before anything is rewritten

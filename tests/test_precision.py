@@ -12,8 +12,8 @@ from algorithms.asilfd import ASILfD
 from algorithms.base import Batch
 from algorithms.precision import update_precision
 from harness.cli import main
-from harness.tasks import get_task
 from harness.registry import get_algo
+from harness.tasks import get_task
 from harness.trainer import Trainer
 from tests.test_trainer import metrics, tiny_run, train
 

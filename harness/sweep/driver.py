@@ -36,6 +36,7 @@ from urllib.parse import urlparse
 import ray
 from ray import tune
 
+from algorithms.base import Demonstrations
 from harness.demos import ensure_demos
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
@@ -44,11 +45,11 @@ from harness.sweep.errors import SweepError
 from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, select
 from harness.sweep.progress import ProgressView
 from harness.sweep.tracking import end_sweep_run, start_sweep_run, ui_command
-from harness.sweep.worker import run_trial, tune_trial_id
+from harness.sweep.worker import demos_key, run_trial, tune_trial_id
 from harness.tasks import get_task
 
 RAY_DIR = "ray"
-OBJECT_STORE_BYTES = 200 * 1024**2  # trials pass no data through Ray's object store
+OBJECT_STORE_BYTES = 200 * 1024**2  # only the demo arrays pass through Ray's object store (~0.5 MB a set)
 PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "ray", "mlflow", "optuna")
 
 
@@ -207,11 +208,16 @@ def _merge_trials(state: dict[str, Any], trials: list[Trial], statuses: dict[str
     state["trials"] = list(by_id.values())
 
 
-def prepare_demos(trials: list[Trial], options: SweepOptions) -> None:
-    """Every demo set the trials need is present (fetched if allowed) and loads cleanly."""
-    for task, demos, demos_dir in sorted({(t.task, t.demos, t.run.demos_dir) for t in trials if t.demos != "none"},
-                                         key=str):
-        ensure_demos(demos, get_task(task), Path(demos_dir) if demos_dir else None, fetch=options.fetch)
+def prepare_demos(trials: list[Trial], options: SweepOptions) -> dict[str, Demonstrations]:
+    """Every demo set the trials need, present (fetched if allowed) and loaded here, on the
+    driver: the trials get the arrays through Ray (``worker.run_trial``)."""
+    sets: dict[str, Demonstrations] = {}
+    for trial in sorted((t for t in trials if t.demos != "none"), key=lambda t: t.trial_id):
+        key = demos_key(trial)
+        if key not in sets:
+            demos_dir = Path(trial.run.demos_dir) if trial.run.demos_dir else None
+            sets[key] = ensure_demos(trial.demos, get_task(trial.task), demos_dir, fetch=options.fetch)
+    return sets
 
 
 def start_ray(options: SweepOptions, trial_cpus: int) -> bool:
@@ -252,7 +258,7 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
     if not pending:
         print(f"sweep {sweep.name}: all {len(trials)} trials are finished", file=sys.stderr)
         return SweepOutcome(sweep_dir, [t.trial_id for t in trials], {}, [])
-    prepare_demos(pending, options)
+    demo_sets = prepare_demos(pending, options)
 
     tracking = None
     if options.tracking:
@@ -268,7 +274,7 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
     launch = {"started": _now(), "trials": len(pending)}
     t0 = time.time()
     try:
-        grid = _fit(sweep, sweep_dir, state, pending, len(finished_before), tracking, options)
+        grid = _fit(sweep, sweep_dir, state, pending, len(finished_before), tracking, options, demo_sets)
     finally:
         if started_here:
             ray.shutdown()
@@ -313,7 +319,7 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
 
 
 def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial], done_before: int,
-         tracking: dict[str, str] | None, options: SweepOptions) -> Any:
+         tracking: dict[str, str] | None, options: SweepOptions, demo_sets: dict[str, Demonstrations]) -> Any:
     cpus = ray.cluster_resources().get("CPU", 0)
     if sweep.resources.cpu > cpus:  # an autoscaling cluster may still grow: say so, let Ray wait
         print(f"  warning: a trial needs {sweep.resources.cpu} CPUs (resources.cpu) but the Ray cluster has "
@@ -329,7 +335,8 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
     )
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # with verbose=0: Tune prints nothing; ProgressView does
-    trainable = tune.with_resources(run_trial, {"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu})
+    trainable = tune.with_resources(tune.with_parameters(run_trial, demo_sets=demo_sets),
+                                    {"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu})
     tuner = tune.Tuner(
         trainable,
         param_space={"trial": tune.grid_search([t.to_dict() for t in pending]), "settings": settings},
