@@ -75,7 +75,7 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     the command modules defer the modules that pull in Ray or torch, and say so."""
     deferred_ok = {  # importer → project modules it may import inside functions
         "harness.cli": {"harness.trainer", "harness.registry"},  # torch: `harness report` runs without it
-        "harness.sweep.cli": {"harness.sweep.driver"},  # Ray, only when a sweep runs
+        "harness.sweep.cli": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
         "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf"},  # matplotlib, pandas
         "harness.tune": {"harness.registry", "harness.trainer"},  # torch: tuned-λ files are read without it
     }

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.sweep.grid import parse_only
+from harness.sweep.errors import SweepError
+from harness.sweep.grid import expand, load_sweep, parse_only, select
 from harness.sweep.schema import available_sweeps
 
 
@@ -30,9 +31,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-tracking", action="store_true", help="no MLflow runs")
     parser.add_argument("--refresh", type=float, default=10.0, metavar="SECONDS",
                         help="seconds between progress tables (default 10)")
+    parser.add_argument("--estimate", action="store_true",
+                        help="print the grid's estimated wall time on this machine (and on --machines like "
+                             "it) from a short measured probe of each configuration, then exit; launches nothing")
+    parser.add_argument("--machines", default="1,4,16", metavar="N,N,...",
+                        help="machine counts for --estimate (default 1,4,16)")
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.estimate:
+        return main_estimate(args)
     from harness.sweep.driver import SweepOptions, run_sweep  # Ray and torch: only when a sweep runs
 
     options = SweepOptions(
@@ -47,3 +55,20 @@ def main(args: argparse.Namespace) -> int:
         print(f"\ninterrupted; continue with: harness sweep {args.name} --resume --storage {args.storage}",
               file=sys.stderr)
         return 130
+
+
+def main_estimate(args: argparse.Namespace) -> int:
+    from harness.sweep.estimate import estimate  # torch: only when probing
+
+    try:
+        machines = [int(n) for n in args.machines.split(",")]
+    except ValueError:
+        machines = []
+    if not machines or min(machines) < 1:
+        raise SweepError(f"--machines {args.machines!r} must be positive whole numbers, e.g. 1,4,16")
+    sweep = load_sweep(args.name)
+    trials = select(expand(sweep, args.budget or sweep.budget, args.steps, args.demos_dir), parse_only(args.only))
+    if not trials:
+        raise SweepError(f"--only selects no trial of sweep {sweep.name}")
+    estimate(trials, sweep.resources.cpu, machines)
+    return 0

@@ -1,0 +1,35 @@
+"""`harness sweep --estimate`: probes, scheduling, and that nothing is launched or written."""
+
+from __future__ import annotations
+
+import pytest
+
+from harness.cli import main
+from harness.sweep.estimate import wall_time
+from tests.test_sweep import write_sweep
+
+
+def test_wall_time_packs_longest_first_onto_the_slots():
+    assert wall_time([3, 5, 3, 4, 3], 2) == 10  # longest first: 5 | 4, then 5 | 4+3, 5+3 | 7, 8 | 7+3
+    assert wall_time([5, 4, 3, 3, 3], 1) == 18
+    assert wall_time([2, 2], 8) == 2
+
+
+def test_estimate_probes_each_configuration_and_launches_nothing(tmp_path, capsys, monkeypatch, demos_dir):
+    monkeypatch.chdir(tmp_path)
+    sweep_file = write_sweep(tmp_path / "est.yaml", name="est", seeds=[1, 2, 3], algorithms=["asilfd", "redq"],
+                             variants=None)
+    assert main(["sweep", str(sweep_file), "--estimate", "--machines", "1,3"]) == 0
+    out = capsys.readouterr().out
+    assert "probing 2 configurations" in out
+    assert "| asilfd | Hopper-v5 | default | 3 |" in out and "| redq | Hopper-v5 | default | 3 |" in out
+    assert "6 trials" in out
+    assert "on 1 machine like this one:" in out and "on 3 machines like this one:" in out
+    assert not (tmp_path / "results").exists(), "an estimate writes nothing"
+
+
+@pytest.mark.parametrize("machines", ["0", "x", ""])
+def test_estimate_refuses_bad_machine_counts(tmp_path, capsys, machines):
+    sweep_file = write_sweep(tmp_path / "est.yaml", name="est")
+    assert main(["sweep", str(sweep_file), "--estimate", "--machines", machines]) == 2
+    assert "--machines" in capsys.readouterr().err
