@@ -33,3 +33,12 @@ def test_estimate_refuses_bad_machine_counts(tmp_path, capsys, machines):
     sweep_file = write_sweep(tmp_path / "est.yaml", name="est")
     assert main(["sweep", str(sweep_file), "--estimate", "--machines", machines]) == 2
     assert "--machines" in capsys.readouterr().err
+
+
+def test_only_takes_a_plus_separator_a_quoted_bar_and_repeated_keys():
+    from harness.sweep.grid import parse_only
+
+    expected = {"algo": {"asilfd", "redq"}, "task": {"Hopper-v5"}}
+    assert parse_only(["task=Hopper-v5,algo=asilfd+redq"]) == expected
+    assert parse_only(["task=Hopper-v5,algo=asilfd|redq"]) == expected
+    assert parse_only(["task=Hopper-v5", "algo=asilfd", "algo=redq"]) == expected

@@ -16,7 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default: the file's `budget`, else paper)")
     parser.add_argument("--steps", type=int, help="online steps per trial, instead of the budget's")
     parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE,...",
-                        help="run a subset: algo=, task=, demos=, seed=, variant=, trial= (a|b for either)")
+                        help="run a subset: algo=, task=, demos=, seed=, variant=, trial= (a+b for either, "
+                             "e.g. --only task=Hopper-v5,algo=asilfd+redq)")
     parser.add_argument("--address", help="an existing Ray cluster (default: start Ray in this process)")
     parser.add_argument("--max-concurrent", type=int, metavar="K", help="at most K trials at a time")
     parser.add_argument("--storage", default="results",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import fnmatch
 import itertools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -125,9 +126,13 @@ def _plain(d: dict[str, Any]) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
+ONLY_OR = re.compile(r"[+|]")
+
+
 def parse_only(texts: list[str]) -> dict[str, set[str]]:
-    """``["task=Hopper-v5,algo=asilfd|redq"]`` → {"task": {...}, "algo": {...}}: a trial is kept
-    when it matches every key, and a key when it matches one of its values."""
+    """``["task=Hopper-v5,algo=asilfd+redq"]`` → {"task": {...}, "algo": {...}}: a trial is kept
+    when it matches every key, and a key when it matches one of its values. Values are separated
+    by ``+`` (which no shell touches), or by ``|`` inside quotes; a key given twice adds values."""
     keys = ("algo", "task", "demos", "seed", "variant", "trial")
     out: dict[str, set[str]] = {}
     for text in texts:
@@ -138,7 +143,7 @@ def parse_only(texts: list[str]) -> dict[str, set[str]]:
                 raise SweepError(f"--only {pair!r} is not of the form key=value (keys: {', '.join(keys)})")
             if key not in keys:
                 raise SweepError(f"--only: unknown key {key!r}.{suggest(key, list(keys))}")
-            out.setdefault(key, set()).update(v.strip() for v in value.split("|"))
+            out.setdefault(key, set()).update(v.strip() for v in ONLY_OR.split(value) if v.strip())
     return out
 
 
