@@ -21,6 +21,7 @@ from typing import Any
 
 from ray import tune
 
+from algorithms.base import Demonstrations
 from harness.files import atomic_write_bytes
 from harness.rundir import CONFIG_FILE, TRIAL_FILE, trial_dir
 from harness.sweep.grid import Trial
@@ -40,8 +41,16 @@ def tune_trial_id(trial: Any) -> str:
     return trial.config["trial"]["trial_id"]
 
 
-def run_trial(config: dict[str, Any]) -> None:
-    """Ray Tune's function trainable: ``config = {"trial": Trial.to_dict(), "settings": {...}}``."""
+def demos_key(trial: Trial) -> str:
+    """Which of the driver's demo sets a trial trains on."""
+    return f"{trial.task}/{trial.demos}"
+
+
+def run_trial(config: dict[str, Any], demo_sets: dict[str, Demonstrations] | None = None) -> None:
+    """Ray Tune's function trainable: ``config = {"trial": Trial.to_dict(), "settings": {...}}``.
+
+    ``demo_sets`` (``demos_key`` → arrays) come from the driver through Ray's object store, so a
+    node needs neither the driver's demos folder nor its environment variables."""
     for noisy in ("ray.train", "ray.tune"):  # "Checkpoint successfully created" at every checkpoint
         logging.getLogger(noisy).setLevel(logging.WARNING)
     trial = Trial.from_dict(config["trial"])
@@ -63,7 +72,8 @@ def run_trial(config: dict[str, Any]) -> None:
             tune.report({**last, "step": step, "trial_id": trial.trial_id},
                         checkpoint=tune.Checkpoint.from_directory(d))
 
-    callbacks = {"progress": False, "on_evaluation": on_evaluation, "on_checkpoint": on_checkpoint}
+    callbacks = {"progress": False, "on_evaluation": on_evaluation, "on_checkpoint": on_checkpoint,
+                 "demos": (demo_sets or {}).get(demos_key(trial))}
     if (run_dir / CONFIG_FILE).exists():
         trainer = Trainer.resume(run_dir, steps=trial.run.steps, **callbacks)
     else:
