@@ -20,6 +20,7 @@ from harness.envs import HarnessError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
     "algos": ("harness.cli", "list the algorithms with a one-line description"),
+    "eval": ("harness.evaluate", "evaluate a run's policy over K seeded episodes; record a video or watch it"),
     "sweep": ("harness.sweep", "run a named grid of trials on Ray Tune (resume with --resume)"),
     "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
     "report": ("harness.report", "build the PDF report of a sweep"),

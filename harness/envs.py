@@ -56,10 +56,11 @@ def get_task(name: str) -> TaskSpec:
     return TASKS[name]
 
 
-def make_env(task: TaskSpec) -> gym.Env:
+def make_env(task: TaskSpec, render_mode: str | None = None) -> gym.Env:
     import gymnasium as gym  # here, not at the top: reports read TASKS without gymnasium
 
-    return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, **task.make_kwargs)
+    return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, render_mode=render_mode,
+                    **task.make_kwargs)
 
 
 def run_episode(

@@ -1,0 +1,229 @@
+"""``harness eval RUN_DIR``: a trained policy, evaluated, recorded or watched.
+
+``load_policy(run_dir)`` gives the deterministic policy of a run directory as a callable
+``obs → action``: its ``actor.pt`` once the run has finished, else the policy inside its latest
+``checkpoint.pt`` (a run still training, stopped, or being extended with ``--resume``). Both are
+read with ``torch.load(weights_only=True)``; a checkpoint is loaded into the run's algorithm so
+that the actor comes out exactly as ``actor.pt`` would hold it (TD3+BC folds its observation
+normalisation into the first layer there).
+
+Evaluation episode ``k`` starts from ``env.reset(seed=seed + k)``; a video records episode 0,
+the same episode the first return is from. Rendering is MuJoCo's offscreen renderer; without a
+display the OpenGL backend defaults to EGL (``MUJOCO_GL=egl``; ``osmesa`` needs libOSMesa).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.config import RunConfig
+from harness.envs import HarnessError, TaskSpec, get_task, make_env, run_episode
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+@dataclass(frozen=True)
+class Policy:
+    """A run's deterministic policy, callable on one observation; says what it was loaded from."""
+
+    actor: Any
+    """the ``algorithms.networks.Actor`` holding the weights (on CPU, in eval mode)"""
+    run: RunConfig
+    """the run's configuration (its ``config.yaml``)"""
+    params: Any
+    """the algorithm's configuration"""
+    source: Path
+    """the file the weights came from: ``actor.pt`` or ``checkpoint.pt``"""
+    step: int
+    """environment steps the policy was trained for"""
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        import torch
+
+        with torch.no_grad():
+            return self.actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+
+def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
+    """The policy of ``run_dir``: ``actor.pt`` of a finished run, else (or with ``checkpoint``)
+    the latest ``checkpoint.pt``."""
+    import torch
+
+    from algorithms.networks import Actor
+    from harness.registry import get_algo
+    from harness.trainer import ACTOR_FILE, CHECKPOINT_FILE, first_line, read_run_config, read_status
+
+    run_dir = Path(run_dir)
+    run, params = read_run_config(run_dir)
+    task = get_task(run.task)
+    hidden = getattr(params, "hidden", None)
+    if hidden is None:
+        raise HarnessError(f"algorithm {run.algo!r} has no 'hidden' setting: its actor cannot be rebuilt")
+    env = make_env(task)
+    act_limit = float(env.action_space.high[0])
+    env.close()
+    status = read_status(run_dir)
+    actor_file, checkpoint_file = run_dir / ACTOR_FILE, run_dir / CHECKPOINT_FILE
+    use_actor = not checkpoint and status["status"] == "finished" and actor_file.is_file()
+    source = actor_file if use_actor else checkpoint_file
+    if not source.is_file():
+        raise HarnessError(f"{run_dir} has no {CHECKPOINT_FILE} yet (nothing to evaluate before the first one)")
+    try:
+        state = torch.load(source, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise HarnessError(f"{source} cannot be read: {first_line(e)}") from e
+    try:
+        if use_actor:
+            weights, step = state, int(status["step"])
+        else:
+            # The algorithm turns its full state into the deployable actor (TD3+BC's
+            # normalisation folded in), so the actor matches what actor.pt would hold.
+            algo = get_algo(run.algo).cls(task.obs_dim, task.act_dim, act_limit, params, run.seed, "cpu")
+            algo.load_state_dict(state["algo"])
+            weights, step = algo.actor_state_dict(), int(state["loop"]["step"])
+        actor = Actor(task.obs_dim, task.act_dim, hidden, act_limit)
+        actor.load_state_dict(weights)
+    except (KeyError, RuntimeError, ValueError, TypeError) as e:
+        raise HarnessError(f"{source} does not fit the run's config.yaml: {first_line(e)}") from e
+    return Policy(actor.eval(), run, params, source, step)
+
+
+@dataclass
+class Evaluation:
+    """K deterministic episodes of one policy."""
+
+    seed: int
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    video: Path | None = None
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.returns))
+
+    @property
+    def std(self) -> float:
+        return float(np.std(self.returns))
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def check_display() -> None:
+    if not has_display():
+        raise HarnessError("--render needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set); "
+                           "record the episode with --video FILE.mp4 instead")
+
+
+def evaluate(
+    policy: Callable[[np.ndarray], np.ndarray],
+    task: TaskSpec,
+    episodes: int = 10,
+    seed: int = 0,
+    video: Path | None = None,
+    render: bool = False,
+) -> Evaluation:
+    """``episodes`` episodes from seeds ``seed, seed + 1, ...``; ``video`` records the first,
+    ``render`` shows them all in a window."""
+    if episodes < 1:
+        raise HarnessError(f"--episodes must be at least 1, got {episodes}")
+    if render:
+        check_display()
+    if video is not None:
+        check_video_path(video)
+        if not has_display():
+            os.environ.setdefault("MUJOCO_GL", "egl")  # read when the first renderer is made
+    render_mode = "human" if render else "rgb_array" if video is not None else None
+    env = make_env(task, render_mode=render_mode)
+    frames: list[np.ndarray] = []
+
+    def record(*_: Any) -> None:
+        frames.append(env.render())
+
+    result = Evaluation(seed)
+    try:
+        for k in range(episodes):
+            on_step = record if video is not None and k == 0 else None
+            total, length = run_episode(env, policy, seed + k, on_step=on_step)
+            result.returns.append(total)
+            result.lengths.append(length)
+    finally:
+        env.close()
+    if video is not None:
+        write_video(video, frames, fps=int(env.metadata.get("render_fps", 30)))
+        result.video = video
+    return result
+
+
+def check_video_path(path: Path) -> None:
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise HarnessError(f"--video {path}: the file must end in {' or '.join(VIDEO_SUFFIXES)}")
+    if path.suffix.lower() == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError as e:
+            raise HarnessError("--video FILE.mp4 needs imageio-ffmpeg: pip install imageio-ffmpeg "
+                               "(or write a .gif)") from e
+
+
+def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """The frames as a video, renamed into place only once complete."""
+    import imageio.v2 as imageio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        if path.suffix.lower() == ".gif":
+            imageio.mimsave(tmp, frames, duration=1000 / fps, loop=0)
+        else:
+            # 480×480 frames need no resizing to ffmpeg's 16-pixel macro blocks.
+            with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7) as writer:
+                for frame in frames:
+                    writer.append_data(frame)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+# ---------------------------------------------------------------------- the command
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", type=Path, help="a run directory (harness run's --out)")
+    parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="episode k starts from reset(seed=SEED+k) (default 0)")
+    parser.add_argument("--checkpoint", action="store_true",
+                        help="evaluate the latest checkpoint.pt even when actor.pt exists")
+    parser.add_argument("--video", type=Path, metavar="FILE.mp4",
+                        help="record the first episode (MuJoCo offscreen rendering; .mp4 or .gif)")
+    parser.add_argument("--render", action="store_true", help="show the episodes in a window (needs a display)")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+
+
+def main(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(args.threads)
+    if args.render:
+        check_display()  # before loading anything
+    if args.video is not None:
+        check_video_path(args.video)
+    policy = load_policy(args.run_dir, checkpoint=args.checkpoint)
+    task = get_task(policy.run.task)
+    result = evaluate(policy, task, args.episodes, args.seed, video=args.video, render=args.render)
+    print(f"policy: {policy.source} ({policy.run.algo} on {task.env_id}, step {policy.step})")
+    seeds = f"seed {args.seed}" if args.episodes == 1 else f"seeds {args.seed}..{args.seed + args.episodes - 1}"
+    print(f"return over {args.episodes} episode(s) ({seeds}): {result.mean:.1f} ± {result.std:.1f}")
+    print("returns: " + " ".join(f"{r:.1f}" for r in result.returns))
+    print("lengths: " + " ".join(str(n) for n in result.lengths))
+    if result.video is not None:
+        print(f"video: {result.video} (episode 0: return {result.returns[0]:.1f}, {result.lengths[0]} frames)",
+              file=sys.stderr)
+    return 0
