@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from harness.envs import HarnessError
 # name → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
-    "algos": ("harness.cli", "list the algorithms with a one-line description"),
+    "algos": ("harness.algos", "list the algorithms, or every parameter of one (harness algos NAME)"),
     "eval": ("harness.evaluate", "evaluate a run's policy over K seeded episodes; record a video or watch it"),
     "sweep": ("harness.sweep", "run a named grid of trials on Ray Tune (resume with --resume)"),
     "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
@@ -52,18 +53,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--precision", choices=PRECISIONS,
                         help=f"precision of the updates; bf16 runs the matmuls in bfloat16 with float32 "
                         f"weights and losses, faster on CPUs with AVX512-BF16/AMX (default {d.precision})")
-    parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping")
+    parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping, or a run's "
+                        "config.yaml (reproduces that run; options given beside it win)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="algorithm parameter override, repeatable (e.g. --set ratio=0.5)")
     parser.add_argument("--out", type=Path, help="run directory (default runs/ALGO_TASK_DEMOS_sSEED_TIME)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR",
                         help="continue a stopped run (with --steps: a new budget)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="print the resolved config (as the run's config.yaml) and exit, writing nothing")
 
 
 def main_run(args: argparse.Namespace) -> int:
-    from harness.config import RunConfig, build, parse_overrides, read_yaml
-    from harness.trainer import Trainer
+    from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
+    from harness.envs import get_task
+    from harness.registry import get_algo
+    from harness.trainer import Trainer, read_run_config
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
@@ -73,12 +79,14 @@ def main_run(args: argparse.Namespace) -> int:
         if given:
             raise HarnessError(f"--resume takes its settings from the run directory (only --steps may change); "
                                f"drop {' '.join(given)}")
+        if args.dry_run:
+            run, params = read_run_config(args.resume)
+            run = run if args.steps is None else replace(run, steps=args.steps)
+            print(f"# harness run --resume {args.resume}\n{config_text(run, params)}", end="")
+            return 0
         trainer = Trainer.resume(args.resume, steps=args.steps, progress=not args.no_progress)
     else:
-        file_values = read_yaml(args.config) if args.config else {}
-        overrides = file_values.pop("params", {}) or {}
-        if not isinstance(overrides, dict):
-            raise HarnessError(f"config file {args.config}: 'params' must be a mapping")
+        file_values, overrides = read_config_file(args.config) if args.config else ({}, {})
         cli_values = {
             k: getattr(args, k)
             for k in ("algo", "task", "demos", "demos_dir", "seed", "steps", "eval_every",
@@ -97,6 +105,10 @@ def main_run(args: argparse.Namespace) -> int:
         demos_tag = Path(run.demos).stem if run.demos.endswith(".npz") else run.demos
         demos_tag = demos_tag.replace(":", "-").replace("/", "-")  # minari:ns/name-v0
         out = args.out or Path("runs") / f"{run.algo}_{run.task}_{demos_tag}_s{run.seed}_{stamp}"
+        if args.dry_run:
+            params = get_algo(run.algo).make_config(get_task(run.task), overrides)
+            print(f"# run directory: {out}\n{config_text(run, params)}", end="")
+            return 0
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
     print(f"run directory: {trainer.run_dir}", file=sys.stderr)
     try:
@@ -107,15 +119,6 @@ def main_run(args: argparse.Namespace) -> int:
         return 130
     print(f"finished {trainer.step} steps: eval return {float(final['eval/return_mean']):.1f} "
           f"(metrics in {trainer.run_dir / 'metrics.csv'})")
-    return 0
-
-
-def main_algos(args: argparse.Namespace) -> int:
-    from harness.registry import ALGORITHMS
-
-    width = max(map(len, ALGORITHMS))
-    for name, entry in ALGORITHMS.items():
-        print(f"{name:<{width}}  {entry.description}")
     return 0
 
 
@@ -136,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    handlers = {"run": main_run, "algos": main_algos}
+    handlers = {"run": main_run}
     try:
         if args.command in handlers:
             return handlers[args.command](args)

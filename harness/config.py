@@ -152,3 +152,26 @@ def to_dict(cfg: Any) -> dict[str, Any]:
     def plain(v: Any) -> Any:
         return list(v) if isinstance(v, tuple) else v
     return {k: plain(v) for k, v in dataclasses.asdict(cfg).items()}
+
+
+def config_text(run: RunConfig, params: Any) -> str:
+    """A run's resolved configuration as its ``config.yaml`` holds it: ``run`` and ``params``."""
+    return yaml.safe_dump({"run": to_dict(run), "params": to_dict(params)}, sort_keys=False)
+
+
+def read_config_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``--config FILE``: run keys and algorithm parameters. Either form: run keys at the top
+    level beside a ``params`` mapping, or a run's own ``config.yaml`` (``run`` and ``params``)."""
+    data = read_yaml(path)
+    params = data.pop("params", None) or {}
+    if not isinstance(params, dict):
+        raise ConfigError(f"config file {path}: 'params' must be a mapping")
+    if "run" in data:
+        run = data.pop("run")
+        if not isinstance(run, dict):
+            raise ConfigError(f"config file {path}: 'run' must be a mapping")
+        if data:
+            raise ConfigError(f"config file {path}: run keys go either under 'run' or at the top level, "
+                              f"not both (found {', '.join(map(repr, data))} beside 'run')")
+        data = run
+    return data, params

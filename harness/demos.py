@@ -37,7 +37,7 @@ import numpy as np
 import platformdirs
 
 from algorithms.base import Demonstrations
-from harness.envs import HarnessError, TaskSpec
+from harness.envs import HarnessError, TaskSpec, did_you_mean
 
 DEMO_SETS = ("expert", "mixed", "imperfect")
 QUALITY_DIRS = {"expert": "opolo_expert", "imperfect": "sail_imperfect"}
@@ -124,9 +124,11 @@ def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demo
         return load_demo_file(find_demo_file(demos_dir, task, spec), task)
     if path.suffix == ".npz" or path.exists():
         return load_demo_file(path, task)
+    stored = sorted(d.name for d in demos_dir.iterdir() if is_set_name(d.name)) if demos_dir.is_dir() else []
     raise DemoError(
         f"demos {spec!r} is neither a demo set ({', '.join(DEMO_SETS)}, or a set stored in "
-        f"{demos_dir}: see `harness demos list`), minari:<dataset_id>, nor an existing file"
+        f"{demos_dir}: see `harness demos list`), minari:<dataset_id>, nor an existing file."
+        f"{did_you_mean(spec, [*DEMO_SETS, 'none', *stored])}"
     )
 
 

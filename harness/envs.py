@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -44,10 +45,19 @@ TASKS: dict[str, TaskSpec] = {
 }
 
 
+def did_you_mean(name: str, valid: list[str] | tuple[str, ...]) -> str:
+    """`` Did you mean 'x'?`` for the closest valid name, ignoring case and punctuation
+    (``A-SILfD`` → ``asilfd``); empty when none is close."""
+    def key(s: str) -> str:
+        return re.sub(r"[\W_]", "", s.casefold())
+
+    by_key = {key(v): v for v in valid}
+    close = difflib.get_close_matches(key(name), list(by_key), n=1, cutoff=0.5)
+    return f" Did you mean {by_key[close[0]]!r}?" if close else ""
+
+
 def suggest(name: str, valid: list[str] | tuple[str, ...]) -> str:
-    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.5)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
-    return f"{hint} Valid: {', '.join(valid)}."
+    return f"{did_you_mean(name, valid)} Valid: {', '.join(valid)}."
 
 
 def get_task(name: str) -> TaskSpec:

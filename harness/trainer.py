@@ -36,7 +36,7 @@ from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, Transition
 from algorithms.precision import update_precision
-from harness.config import ConfigError, RunConfig, build, read_yaml, to_dict
+from harness.config import ConfigError, RunConfig, build, config_text, read_yaml
 from harness.demo_store import ensure_demos
 from harness.device import resolve_device
 from harness.envs import HarnessError, get_task, make_env, run_episode
@@ -361,10 +361,7 @@ def load_run_demos(run: RunConfig) -> Demonstrations | None:
 
 # ---------------------------------------------------------------------- run directory files
 def write_config(run_dir: Path, run: RunConfig, params: Any) -> None:
-    import yaml
-
-    text = yaml.safe_dump({"run": to_dict(run), "params": to_dict(params)}, sort_keys=False)
-    atomic_write_bytes(run_dir / CONFIG_FILE, text.encode())
+    atomic_write_bytes(run_dir / CONFIG_FILE, config_text(run, params).encode())
 
 
 def read_run_config(run_dir: Path) -> tuple[RunConfig, Any]:
