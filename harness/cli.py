@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
@@ -61,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR",
                         help="continue a stopped run (with --steps: a new budget)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--track", action="store_true",
+                        help="log the run to MLflow as a sweep logs a trial (default store: mlflow.db in the run "
+                        "directory's parent; $MLFLOW_TRACKING_URI for a server)")
     parser.add_argument("--dry-run", action="store_true",
                         help="print the resolved config (as the run's config.yaml) and exit, writing nothing")
 
@@ -111,12 +115,24 @@ def main_run(args: argparse.Namespace) -> int:
             return 0
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
     print(f"run directory: {trainer.run_dir}", file=sys.stderr)
+    tracker = None
+    if args.track:
+        from harness.run_tracking import start_tracking
+
+        tracker, ui = start_tracking(trainer)
+        print(f"tracking: {ui}", file=sys.stderr)
     try:
         final = trainer.train()
-    except KeyboardInterrupt:
+    except BaseException as e:
+        if tracker is not None:
+            tracker.fail("".join(traceback.format_exception_only(type(e), e)).strip())
+        if not isinstance(e, KeyboardInterrupt):
+            raise
         print(f"\ninterrupted at step {trainer.step}; continue with: "
-              f"harness run --resume {trainer.run_dir}", file=sys.stderr)
+              f"harness run --resume {trainer.run_dir}" + " --track" * args.track, file=sys.stderr)
         return 130
+    if tracker is not None:
+        tracker.finish()
     print(f"finished {trainer.step} steps: eval return {float(final['eval/return_mean']):.1f} "
           f"(metrics in {trainer.run_dir / 'metrics.csv'})")
     return 0

@@ -82,16 +82,22 @@ def start_sweep_run(sweep_dir: Path, name: str, tags: dict[str, str],
             return dict(previous)
         except Exception:  # noqa: BLE001 - the store was replaced: start a new parent
             pass
-    experiment = client.get_experiment_by_name(name)
-    if experiment is not None:
-        experiment_id = experiment.experiment_id
-    elif uri.startswith("sqlite:"):
-        artifacts = (Path(sweep_dir) / ARTIFACTS_DIR).resolve().as_uri()
-        experiment_id = client.create_experiment(name, artifact_location=artifacts)
-    else:
-        experiment_id = client.create_experiment(name)
+    experiment_id = open_experiment(uri, name, sweep_dir)
     parent = client.create_run(experiment_id, run_name=name, tags={**tags, "mlflow.runName": name})
     return {"uri": uri, "experiment_id": experiment_id, "parent_run_id": parent.info.run_id}
+
+
+def open_experiment(uri: str, name: str, store_dir: Path) -> str:
+    """The id of experiment ``name``, created (artifacts in ``store_dir/mlartifacts`` for a
+    SQLite store) where it does not exist."""
+    client = _client(uri)
+    experiment = client.get_experiment_by_name(name)
+    if experiment is not None:
+        return experiment.experiment_id
+    if uri.startswith("sqlite:"):
+        artifacts = (Path(store_dir) / ARTIFACTS_DIR).resolve().as_uri()
+        return _retry(lambda: client.create_experiment(name, artifact_location=artifacts))
+    return _retry(lambda: client.create_experiment(name))
 
 
 def end_sweep_run(info: dict[str, str], status: str) -> None:
@@ -112,7 +118,8 @@ def flatten(config: dict[str, Any], prefix: str = "") -> dict[str, str]:
 
 
 class TrialTracker:
-    """The MLflow run of one trial, created once and continued by every retry and resume."""
+    """The MLflow run of one trial, created once and continued by every retry and resume.
+    ``info`` without a ``parent_run_id`` tracks a run of its own (``harness run --track``)."""
 
     def __init__(self, info: dict[str, str], run_dir: Path, tags: dict[str, str]):
         from mlflow.entities import Param
@@ -121,7 +128,9 @@ class TrialTracker:
         self.run_dir = Path(run_dir)
         self.run_id = self._existing_run(info, tags["trial_id"])
         if self.run_id is None:
-            all_tags = {**tags, "mlflow.parentRunId": info["parent_run_id"], "mlflow.runName": tags["trial_id"]}
+            all_tags = {**tags, "mlflow.runName": tags["trial_id"]}
+            if info.get("parent_run_id"):
+                all_tags["mlflow.parentRunId"] = info["parent_run_id"]
             if tags.get("git_commit"):
                 all_tags["mlflow.source.git.commit"] = tags["git_commit"]
             run = _retry(lambda: self.client.create_run(info["experiment_id"], run_name=tags["trial_id"],
@@ -147,10 +156,10 @@ class TrialTracker:
             if stored.get("uri") == info["uri"]:
                 return stored["run_id"]
         # Died between creating the run and writing the file: find the run by its tags.
-        runs = _retry(lambda: self.client.search_runs(
-            [info["experiment_id"]],
-            filter_string=f"tags.trial_id = '{trial_id}' and tags.`mlflow.parentRunId` = '{info['parent_run_id']}'",
-        ))
+        query = f"tags.trial_id = '{trial_id}'"
+        if info.get("parent_run_id"):
+            query += f" and tags.`mlflow.parentRunId` = '{info['parent_run_id']}'"
+        runs = _retry(lambda: self.client.search_runs([info["experiment_id"]], filter_string=query))
         return runs[0].info.run_id if runs else None
 
     def log_row(self, row: dict[str, Any]) -> bool:
