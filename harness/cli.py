@@ -25,7 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "eval": ("harness.evaluate", "evaluate a run's policy over K seeded episodes; record a video or watch it"),
     "sweep": ("harness.sweep", "run a named grid of trials on Ray Tune (resume with --resume)"),
     "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
-    "report": ("harness.report", "build the PDF report of a sweep"),
+    "report": ("harness.report", "build the PDF report of a sweep or of one or more run directories"),
     "demos": ("harness.demos_cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
 

@@ -1,4 +1,5 @@
-"""``harness report SWEEP``: the PDF report of a sweep, from its results files alone.
+"""``harness report SWEEP | RUN_DIR...``: the PDF report of a sweep or of run directories, from
+their results files alone.
 
 What the report contains and how its numbers are computed: ``docs/reports.md``. Nothing here
 imports torch; matplotlib and pandas are imported only when the command runs.
@@ -12,23 +13,34 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("sweep", help="sweep name (a directory under --storage) or a path to a sweep directory")
+    parser.add_argument("sweep", nargs="+", metavar="SWEEP_OR_RUN_DIR",
+                        help="sweep name (a directory under --storage) or a path to a sweep directory; or one "
+                             "or more run directories (harness run --out)")
     parser.add_argument("--storage", type=Path, default=Path("results"),
                         help="where sweeps live (default: results)")
     parser.add_argument("--out", type=Path,
-                        help="PDF to write (default: SWEEP_DIR/report.pdf); its figures and tables go into "
-                             "the folder of the same name without .pdf")
+                        help="PDF to write (default: SWEEP_DIR/report.pdf, RUN_DIR/report.pdf for one run, "
+                             "report.pdf in the runs' common folder for several); its figures and tables go "
+                             "into the folder of the same name without .pdf")
     parser.add_argument("--reps", type=int, default=None, help="bootstrap resamples (default 2000)")
 
 
 def main(args: argparse.Namespace) -> int:
+    from harness.envs import HarnessError
     from reports import stats
     from reports.load import load_sweep, resolve_sweep
     from reports.pdf import build_report
+    from reports.runs import is_run_dir, load_runs
 
-    path = resolve_sweep(args.sweep, args.storage)
-    results = load_sweep(path)
-    report = build_report(results, args.out or path / "report.pdf", reps=args.reps or stats.REPS)
+    if all(is_run_dir(Path(p)) for p in args.sweep):
+        results = load_runs(args.sweep)
+    elif len(args.sweep) == 1:
+        results = load_sweep(resolve_sweep(args.sweep[0], args.storage))
+    else:
+        not_runs = [p for p in args.sweep if not is_run_dir(Path(p))]
+        raise HarnessError(f"{not_runs[0]} is not a run directory (no config.yaml): report one sweep, or "
+                           "one or more run directories")
+    report = build_report(results, args.out or results.path / "report.pdf", reps=args.reps or stats.REPS)
     not_finished = int((results.trials["status"] != "finished").sum())
     print(f"report: {report.pdf} ({len(report.pages)} pages: {', '.join(report.pages)})")
     print(f"figures and tables: {report.folder}/ ({len(report.files) - 1} files)")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +59,10 @@ class SweepResults:
     evals: pd.DataFrame
     """one row per evaluation: trial_id, method, label, algo, variant, task, demos, seed,
     step (as logged), x (aligned grid step), return, return_std"""
+    source: str = "sweep"
+    """'sweep' (a sweep directory) or 'runs' (run directories: ``reports.runs``)"""
+    configs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """trial id → its config.yaml (``run`` and ``params``); filled for run directories"""
 
     @property
     def demo_sets(self) -> list[str]:
@@ -150,7 +154,7 @@ def _listed_trials(meta: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any], pd.DataFrame]:
+def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any], pd.DataFrame]:
     """One trial directory → its row and its metrics (empty when it has none yet)."""
     row: dict[str, Any] = {"trial_id": trial_dir.name, **{k: listed.get(k) for k in (
         "algo", "task", "demos", "seed", "variant", "overrides", "steps")}}
@@ -222,7 +226,7 @@ def load_sweep(path: str | Path) -> SweepResults:
     trial_dirs = sorted(p for p in (path / "trials").iterdir() if p.is_dir()) if (path / "trials").is_dir() else []
     rows, evals = [], []
     for trial_dir in trial_dirs:
-        row, metrics = _read_trial(trial_dir, listed.get(trial_dir.name, {}))
+        row, metrics = read_trial(trial_dir, listed.get(trial_dir.name, {}))
         rows.append(row)
         if not metrics.empty:
             metrics = metrics.assign(trial_id=row["trial_id"])
@@ -239,15 +243,15 @@ def load_sweep(path: str | Path) -> SweepResults:
                          "trial_id": trial_id, "status": MISSING, "evaluations": 0})
     if not rows:
         raise HarnessError(f"sweep {name!r} at {path} is empty: it has no trials yet")
-    trials = _trials_frame(rows)
+    trials = trials_frame(rows)
     if not evals:
         counts = trials["status"].value_counts().to_dict()
         raise HarnessError(f"sweep {name!r} at {path} has no evaluations yet "
                            f"({len(trials)} trials: {', '.join(f'{n} {s}' for s, n in counts.items())})")
-    return SweepResults(name, path, meta, trials, _evals_frame(trials, evals))
+    return SweepResults(name, path, meta, trials, evals_frame(trials, evals))
 
 
-def _trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
+def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "eval_every",
                "eval_episodes", "evaluations", "wall_time", "error", "overrides", "params"]
     trials = pd.DataFrame([{k: r.get(k) for k in columns} for r in rows], columns=columns)
@@ -268,7 +272,7 @@ def _trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     return trials.sort_values(["task", "demos", "method", "seed", "trial_id"], ignore_index=True)
 
 
-def _evals_frame(trials: pd.DataFrame, evals: list[pd.DataFrame]) -> pd.DataFrame:
+def evals_frame(trials: pd.DataFrame, evals: list[pd.DataFrame]) -> pd.DataFrame:
     frame = pd.concat(evals, ignore_index=True)
     keys = ["trial_id", "method", "label", "algo", "variant", "task", "demos", "seed", "status", "steps", "eval_every"]
     frame = frame.merge(trials[keys], on="trial_id", how="left")

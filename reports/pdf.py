@@ -1,6 +1,7 @@
 """The report: pages in one PDF, and every figure (PNG, SVG) and table (CSV, Markdown) beside it.
 
-Pages, in order: the metadata page (budget first, loudly when reduced), Figure 4, Table 1,
+Pages, in order: the metadata page (budget first, loudly when reduced), for run directories
+their configuration, Figure 4, Table 1,
 Figure 5 and Figure 6 when the sweep holds those ablations, the aggregate statistics.
 """
 
@@ -31,6 +32,7 @@ from reports.load import (
     SweepResults,
     ordered,
 )
+from reports.runs import config_page, config_table
 from reports.table1 import PAPER_NOTE, SMOOTHING_RULE, partial_note, table1, table1_markdown, table1_wide
 
 LIST_LIMIT = 14  # failed / missing trials listed by name on the metadata page
@@ -60,6 +62,8 @@ def markdown_table(frame: pd.DataFrame, floatfmt: str = ".3f") -> str:
 
 
 def _seconds(value: Any) -> str:
+    if value is None:
+        return "not recorded"
     try:
         s = float(value)
     except (TypeError, ValueError):
@@ -115,7 +119,7 @@ def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str,
     counts = trials["status"].value_counts()
     launches = meta.get("launches") if isinstance(meta.get("launches"), list) else []
     rows = [
-        ("sweep", f"{results.name}   ({results.path})"
+        ("sweep" if results.source == "sweep" else "runs", f"{results.name}   ({results.path})"
                   + (f"; status {meta['status']}" if meta.get("status") else "")
                   + (f"; {len(launches)} launch{'es' * (len(launches) != 1)}" if launches else "")),
         ("description", str(meta.get("description") or "")),
@@ -148,7 +152,8 @@ def problem_trials(results: SweepResults) -> pd.DataFrame:
 
 def metadata_page(results: SweepResults) -> Figure:
     fig = Figure(figsize=figures.PAGE)
-    fig.text(0.04, 0.94, f"A-SILfD benchmark report: sweep {results.name}", fontsize=18, weight="bold")
+    what = f"sweep {results.name}" if results.source == "sweep" else results.name
+    fig.text(0.04, 0.94, f"A-SILfD benchmark report: {what}", fontsize=18, weight="bold")
     y = 0.89
     warning = budget_warning(results)
     if warning:
@@ -292,6 +297,8 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
         stats_notes.append(f"REDUCED BUDGET: {results.budget:,} steps per trial (paper: {PAPER_BUDGET:,}).")
     with PdfPages(out, metadata={"Title": f"A-SILfD report: {results.name}", "Creator": "harness report"}) as pdf:
         _write_figure(report, pdf, metadata_page(results), None, "metadata")
+        if results.configs:
+            _write_figure(report, pdf, config_page(results), None, "configuration")
         _write_figure(report, pdf, figures.figure4(results, colors, notes), "figure4_learning_curves", "figure 4")
         _write_figure(report, pdf, table_page(table), None, "table 1")
         for name, page, make in (("figure5_constraint", "figure 5", figures.figure5),
@@ -308,6 +315,8 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     _write_table(report, scores, "statistics_scores")
     trials = results.trials.drop(columns=["params"])
     _write_table(report, trials, "trials")
+    if results.configs:
+        _write_table(report, config_table(results), "config")
     meta = pd.DataFrame(metadata(results, everything=True), columns=["field", "value"])
     warning = budget_warning(results)
     _write_table(report, meta, "metadata", (f"**{warning}**\n\n" if warning else "") + markdown_table(meta))
