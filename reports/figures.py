@@ -251,3 +251,37 @@ def stats_figure(aggregate: pd.DataFrame, improvement: pd.DataFrame, colors: dic
         ax.set_xlabel("probability of improvement", fontsize=8)
     _title_and_notes(fig, "Aggregate statistics across tasks (95% stratified-bootstrap CIs)", notes)
     return fig
+
+
+def efficiency_figure(curves: pd.DataFrame, profiles: pd.DataFrame, colors: dict[str, str],
+                      notes: list[str]) -> Figure:
+    """IQM and mean of the normalised return at every evaluation step with 95% CI bands, and the
+    performance profile of the final score."""
+    fig = Figure(figsize=PAGE, layout="constrained")
+    axes = fig.subplots(1, 3, squeeze=False)[0]
+    for ax, statistic in zip(axes[:2], ("IQM", "Mean")):
+        part = curves[curves["statistic"] == statistic]
+        for method, line in part.groupby("method", sort=False):
+            color = colors.get(method, "0.5")
+            ax.plot(line["x"], line["estimate"], color=color, lw=1.6, label=line["label"].iloc[0])
+            ax.fill_between(line["x"], line["ci_low"], line["ci_high"], color=color, alpha=0.2, lw=0)
+        ax.set_title(f"{statistic} of the normalised return", fontsize=10)
+        ax.set_xlabel("environment steps", fontsize=8)
+        ax.xaxis.set_major_formatter(FuncFormatter(steps_formatter))
+    ax = axes[2]
+    for method, line in profiles.groupby("method", sort=False):
+        color = colors.get(method, "0.5")
+        ax.plot(line["tau"], line["share"], color=color, lw=1.6, label=line["label"].iloc[0])
+        ax.fill_between(line["tau"], line["ci_low"], line["ci_high"], color=color, alpha=0.2, lw=0, step=None)
+    ax.axvline(1.0, color="0.3", ls=":", lw=1)
+    ax.set_title("performance profile of the final score", fontsize=10)
+    ax.set_xlabel("normalised score τ (1 = basic reward)", fontsize=8)
+    ax.set_ylabel("share of runs with score > τ", fontsize=8)
+    ax.set_ylim(-0.02, 1.02)
+    for a in axes:
+        a.grid(alpha=0.3, lw=0.5)
+        a.tick_params(labelsize=8)
+    if len(curves) or len(profiles):
+        axes[2].legend(fontsize=7, loc="upper right")
+    _title_and_notes(fig, "Sample efficiency and performance profiles (95% stratified-bootstrap CIs)", notes)
+    return fig

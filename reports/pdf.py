@@ -2,7 +2,8 @@
 
 Pages, in order: the metadata page (budget first, loudly when reduced), for run directories
 their configuration, Figure 4, Table 1,
-Figure 5 and Figure 6 when the sweep holds those ablations, the aggregate statistics.
+Figure 5 and Figure 6 when the sweep holds those ablations, the aggregate statistics, the
+sample-efficiency curves and performance profiles.
 """
 
 from __future__ import annotations
@@ -283,6 +284,7 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     aggregate = stats.aggregate_table(scores, reps)
     # a method without demos (REDQ) is compared with A-SILfD under every demo set
     improvement = stats.improvement_table(results.by_demo_set(scores), reps)
+    curves, profiles = stats.curve_table(results, reps), stats.profile_table(scores, reps)
     report.table1, report.aggregate, report.improvement = table, aggregate, improvement
     methods = results.trials.drop_duplicates("method")
     colors = figures.method_colors(list(zip(methods["method"], methods["algo"], methods["variant"])))
@@ -308,11 +310,15 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
                 _write_figure(report, pdf, fig, name, page)
         _write_figure(report, pdf, figures.stats_figure(aggregate, improvement, colors, stats_notes),
                       "statistics", "statistics")
+        _write_figure(report, pdf, figures.efficiency_figure(curves, profiles, colors, stats_notes[1:]),
+                      "sample_efficiency", "sample efficiency")
     report.files.insert(0, out)
     _write_table(report, table, "table1", table1_markdown(table))
     _write_table(report, aggregate, "statistics_aggregate")
     _write_table(report, improvement, "statistics_improvement")
     _write_table(report, scores, "statistics_scores")
+    _write_table(report, curves, "statistics_curves")
+    _write_table(report, profiles, "statistics_profiles")
     trials = results.trials.drop(columns=["params"])
     _write_table(report, trials, "trials")
     if results.configs:

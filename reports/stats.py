@@ -17,7 +17,19 @@ independently, so every resample keeps each stratum's number of runs.
 - P(X > Y): per stratum, the probability that a random run of X scores above a random run of Y
   (ties count one half: the Mann-Whitney U statistic over n·m), averaged over the strata both
   methods have.
+- Median: the median over strata of each stratum's mean score.
+- Optimality gap: γ − the mean over strata of each stratum's mean of min(score, γ), γ = 1 (the
+  basic reward).
+- Curves (``curve_table``): IQM and mean at every evaluation step, the bootstrap resampling
+  whole runs (the same indices at every step), the curve form of rliable's sample-efficiency
+  plots.
+- Performance profile (``profile_table``): at each τ, the share of runs whose final score is
+  above τ (strictly), averaged over strata: rliable's score distribution.
 - 95% CI: the 2.5th and 97.5th percentiles of the statistic over ``REPS`` bootstrap resamples.
+
+With the same number of runs in every stratum, the mean, median, optimality gap and profile
+equal rliable's (which pools a runs × tasks matrix); with unequal numbers each stratum still
+weighs the same here.
 """
 
 from __future__ import annotations
@@ -49,7 +61,21 @@ def mean_of(resampled: Sequence[np.ndarray]) -> np.ndarray:
     return np.mean([r.mean(axis=1) for r in resampled], axis=0)
 
 
-AGGREGATES: dict[str, Callable[[Sequence[np.ndarray]], np.ndarray]] = {"IQM": iqm_of, "Mean": mean_of}
+def median_of(resampled: Sequence[np.ndarray]) -> np.ndarray:
+    return np.median([r.mean(axis=1) for r in resampled], axis=0)
+
+
+GAMMA = 1.0
+"""the optimality gap's target: the basic reward (a normalised score of 1)"""
+
+
+def optimality_gap_of(resampled: Sequence[np.ndarray]) -> np.ndarray:
+    """γ − the mean score after capping every run at γ: how far a method stays below the target."""
+    return GAMMA - np.mean([np.minimum(r, GAMMA).mean(axis=1) for r in resampled], axis=0)
+
+
+AGGREGATES: dict[str, Callable[[Sequence[np.ndarray]], np.ndarray]] = {
+    "IQM": iqm_of, "Mean": mean_of, "Median": median_of, "Optimality gap": optimality_gap_of}
 
 
 def _percentile_ci(samples: np.ndarray, level: float) -> tuple[float, float]:
@@ -71,6 +97,30 @@ def interval_estimate(strata: Strata, statistic: Callable[[Sequence[np.ndarray]]
     point = float(statistic([s[None, :] for s in strata])[0])
     boot = statistic(_resample(strata, reps, np.random.default_rng(seed)))
     return (point, *_percentile_ci(boot, level))
+
+
+def interval_curve(strata: Sequence[np.ndarray], statistic: Callable[[Sequence[np.ndarray]], np.ndarray],
+                   reps: int = REPS, level: float = LEVEL, seed: int = SEED) -> tuple[np.ndarray, ...]:
+    """``interval_estimate`` at every evaluation step: ``strata[k]`` is (runs, steps), one
+    normalised learning curve per run. The bootstrap resamples whole runs, one set of indices for
+    every step, as rliable's sample-efficiency curves do. Returns point, CI low, CI high, each
+    (steps,)."""
+    strata = [np.asarray(s, dtype=float) for s in strata if len(s)]
+    rng = np.random.default_rng(seed)
+    index = [rng.integers(0, len(s), size=(reps, len(s))) for s in strata]
+    tail = 100 * (1 - level) / 2
+    out = np.empty((3, strata[0].shape[1]))
+    for t in range(out.shape[1]):
+        at_t = [s[:, t] for s in strata]
+        boot = statistic([s[i] for s, i in zip(at_t, index)])
+        out[0, t] = statistic([s[None, :] for s in at_t])[0]
+        out[1:, t] = np.percentile(boot, [tail, 100 - tail])
+    return out[0], out[1], out[2]
+
+
+def profile_of(tau: float) -> Callable[[Sequence[np.ndarray]], np.ndarray]:
+    """The score distribution at τ: the share of runs scoring above τ (mean over strata)."""
+    return lambda resampled: np.mean([(r > tau).mean(axis=1) for r in resampled], axis=0)
 
 
 def _p_greater(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -164,3 +214,56 @@ def improvement_table(scores: pd.DataFrame, reps: int = REPS) -> pd.DataFrame:
             rows.append({"reference": ref_label, "other": label, "score": score, "probability": p,
                          "ci_low": lo, "ci_high": hi, "strata": len(keys)})
     return pd.DataFrame(rows, columns=columns)
+
+
+def run_curves(results: SweepResults) -> dict[str, pd.DataFrame]:
+    """Per finished trial: its normalised return on the evaluation grid (index x; seeds aligned
+    and gaps inside a run interpolated as in ``table1.seed_curves``)."""
+    done = results.trials[results.trials["status"] == FINISHED]
+    evals = results.evals[results.evals["trial_id"].isin(done["trial_id"])]
+    curves = {}
+    for trial_id, run in evals.groupby("trial_id"):
+        curve = run.drop_duplicates("x", keep="last").set_index("x")["return"].sort_index()
+        basic = TASKS[run["task"].iloc[0]].basic_reward
+        curves[trial_id] = curve.interpolate(method="index", limit_area="inside") / basic
+    return curves
+
+
+def curve_table(results: SweepResults, reps: int = REPS) -> pd.DataFrame:
+    """method × statistic (IQM, Mean) × evaluation step → estimate and 95% CI, over the steps
+    every finished run of the method has evaluated."""
+    scores, curves = run_scores(results), run_curves(results)
+    rows = []
+    for method, label in _methods(scores):
+        mine = scores[scores["method"] == method]
+        keys = sorted(set(zip(mine["task"], mine["demos"])))
+        steps = sorted(set.intersection(*(set(curves[t].dropna().index) for t in mine["trial_id"])))
+        if not steps:
+            continue
+        strata = [np.array([curves[t].loc[steps].to_numpy() for t in
+                            mine.loc[(mine["task"] == task) & (mine["demos"] == demos), "trial_id"]])
+                  for task, demos in keys]
+        for name in ("IQM", "Mean"):
+            point, lo, hi = interval_curve(strata, AGGREGATES[name], reps=reps)
+            rows += [{"method": method, "label": label, "statistic": name, "x": int(x), "estimate": e,
+                      "ci_low": a, "ci_high": b, "runs": len(mine), "strata": len(keys)}
+                     for x, e, a, b in zip(steps, point, lo, hi)]
+    return pd.DataFrame(rows, columns=["method", "label", "statistic", "x", "estimate", "ci_low", "ci_high",
+                                       "runs", "strata"])
+
+
+def profile_table(scores: pd.DataFrame, reps: int = REPS, points: int = 51) -> pd.DataFrame:
+    """Performance profiles of the final score: per method and threshold τ, the share of runs
+    above τ with its 95% CI (rliable's ``create_performance_profile`` on the score distribution)."""
+    top = max(1.25, float(scores["final"].max()) * 1.05) if len(scores) else 1.25
+    taus = np.linspace(0.0, top, points)
+    rows = []
+    for method, label in _methods(scores):
+        mine = scores[scores["method"] == method]
+        keys = sorted(set(zip(mine["task"], mine["demos"])))
+        strata = _strata(scores, method, "final", keys)
+        for tau in taus:
+            share, lo, hi = interval_estimate(strata, profile_of(float(tau)), reps=reps)
+            rows.append({"method": method, "label": label, "tau": float(tau), "share": share,
+                         "ci_low": lo, "ci_high": hi})
+    return pd.DataFrame(rows, columns=["method", "label", "tau", "share", "ci_low", "ci_high"])

@@ -43,8 +43,8 @@ def test_one_run_gets_curves_config_and_metadata_without_torch(runs):
     assert done.returncode == 0, done.stderr
     assert "TORCH False" in done.stdout
     pdf = runs["s3"] / "report.pdf"
-    assert "metadata, configuration, figure 4, table 1, statistics" in done.stdout
-    assert pdf_pages(pdf) == 5
+    assert "metadata, configuration, figure 4, table 1, statistics, sample efficiency" in done.stdout
+    assert pdf_pages(pdf) == 6
     folder = runs["s3"] / "report"
     with open(folder / "config.csv", newline="") as f:
         rows = {r["key"]: r["value"] for r in csv.DictReader(f)}

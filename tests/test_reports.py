@@ -34,7 +34,7 @@ GRID = [
     ("redq", "Hopper-v5", "none", "default", {}),
 ]
 SEEDS = (10, 20)
-PAGES = ["metadata", "figure 4", "table 1", "figure 5", "figure 6", "statistics"]
+PAGES = ["metadata", "figure 4", "table 1", "figure 5", "figure 6", "statistics", "sample efficiency"]
 
 
 # ---------------------------------------------------------------------- the surpass step
@@ -216,10 +216,11 @@ def test_report_of_a_real_tiny_sweep(sweep_dir, tmp_path):
     assert f"{len(PAGES)} pages: {', '.join(PAGES)}" in result.stdout
     assert out.exists() and pdf_pages(out) == len(PAGES)
     folder = out.with_suffix("")
-    for name in ("figure4_learning_curves", "figure5_constraint", "figure6_ratio", "statistics"):
+    for name in ("figure4_learning_curves", "figure5_constraint", "figure6_ratio", "statistics", "sample_efficiency"):
         for ext in ("png", "svg"):
             assert (folder / f"{name}.{ext}").stat().st_size > 1000, name
-    for name in ("table1", "statistics_aggregate", "statistics_improvement", "statistics_scores", "trials",
+    for name in ("table1", "statistics_aggregate", "statistics_improvement", "statistics_scores",
+                 "statistics_curves", "statistics_profiles", "trials",
                  "metadata"):
         assert (folder / f"{name}.csv").exists() and (folder / f"{name}.md").exists(), name
     assert "REDUCED BUDGET" in (folder / "metadata.md").read_text()
@@ -259,6 +260,17 @@ def test_report_of_a_real_tiny_sweep(sweep_dir, tmp_path):
     improvement = pd.read_csv(folder / "statistics_improvement.csv")
     assert set(improvement["other"]) == {"REDQ", "A-SILfD [constraint=False]", "A-SILfD [ratio=0.5]"}
     assert improvement["probability"].between(0, 1).all()
+    # the curves end where the final-score statistics are (every finished run ends at the budget)
+    curves = pd.read_csv(folder / "statistics_curves.csv")
+    ends = curves.loc[curves.groupby(["method", "statistic"])["x"].idxmax()].set_index(["method", "statistic"])
+    finals = aggregate[aggregate["score"] == "final"].set_index(["method", "statistic"])
+    assert len(ends) == 2 * len({m for m, _ in expected})
+    for key, row in ends.iterrows():
+        assert row["estimate"] == pytest.approx(finals.loc[key, "estimate"], rel=1e-9), key
+    assert (curves["ci_low"] <= curves["estimate"] + 1e-12).all()
+    assert (curves["estimate"] <= curves["ci_high"] + 1e-12).all()
+    profiles = pd.read_csv(folder / "statistics_profiles.csv")
+    assert set(profiles["method"]) == set(aggregate["method"]) and profiles["share"].between(0, 1).all()
 
 
 def test_partial_sweep_renders_what_exists_and_marks_the_rest(sweep_dir, tmp_path):
