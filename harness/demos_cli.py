@@ -113,8 +113,9 @@ def _returns(returns) -> str:
 
 # ---------------------------------------------------------------------- fetch, import
 def main_fetch(args: argparse.Namespace) -> int:
-    from harness.demo_fetch import fetch_sources
+    from harness.demo_fetch import FetchError, fetch_sources
     from harness.demo_sources import PAPER_QUALITIES, resolve_base_url, select_sources
+    from harness.demo_store import alternatives
     from harness.envs import get_task
 
     families = [get_task(t).family for t in args.task] if args.task else None
@@ -122,7 +123,15 @@ def main_fetch(args: argparse.Namespace) -> int:
     demos_dir = _demos_dir(args)
     sources = select_sources(families, qualities)
     print(f"fetching {len(sources)} files from {resolve_base_url(args.base_url)} into {demos_dir}")
-    results = fetch_sources(sources, demos_dir, args.base_url, log=print)
+    results = []
+    for source in sources:
+        try:
+            results += fetch_sources([source], demos_dir, args.base_url, log=print)
+        except FetchError as e:  # the fix hint `harness run` gives for the same failure
+            task = next(t for t in TASKS.values() if t.family == source.family)
+            quality = source.quality if source.quality in PAPER_QUALITIES else f"expert --name {source.quality}"
+            raise FetchError(f"{e}; to fix: check the network, or use a mirror (--base-url URL, or "
+                             f"$HARNESS_DEMOS_URL), or {alternatives(task, quality)}") from None
     counts = {s: sum(r.status == s for r in results) for s in ("downloaded", "replaced", "present", "skipped")}
     print(", ".join(f"{n} {s}" for s, n in counts.items() if n) + " (SHA-256 verified)")
     return 0
