@@ -194,7 +194,7 @@ def _show(title: str, demos, lines: list[str]) -> None:
 def main_show(args: argparse.Namespace) -> int:
     from harness.demo_store import inventory
     from harness.demos import DemoError, load_demos
-    from harness.envs import HarnessError, get_task
+    from harness.envs import HarnessError, did_you_mean, get_task
 
     demos_dir = _demos_dir(args)
     task = get_task(args.task) if args.task else None
@@ -211,8 +211,9 @@ def main_show(args: argparse.Namespace) -> int:
         return 0
     tasks = [task] if task else list(TASKS.values()) if args.name == "mixed" else []
     if not tasks:
+        known = sorted({e.name for e in inventory(demos_dir)} | {"mixed"})
         raise HarnessError(f"no stored demo set {args.name!r} in {demos_dir} (see `harness demos list`); "
-                           "for minari:<id> or a file, give --task")
+                           f"for minari:<id> or a file, give --task.{did_you_mean(args.name, known)}")
     shown = 0
     for t in tasks:
         try:

@@ -53,6 +53,8 @@ def test_unknown_demo_set_suggests(capsys, tmp_path, demos_dir):
     code, _, err = run_cli(capsys, "run", "--demos", "authors-mix", "--demos-dir", str(demos_dir), "--no-fetch",
                            "--out", str(tmp_path / "x"))
     one_line_error(code, err, "Did you mean 'authors_mix'")
+    code, _, err = run_cli(capsys, "demos", "show", "expret", "--demos-dir", str(demos_dir))
+    one_line_error(code, err, "no stored demo set 'expret'", "Did you mean 'expert'")
 
 
 def test_dry_run_prints_the_config_a_run_writes_and_writes_nothing(capsys, tmp_path, demos_dir, monkeypatch):
