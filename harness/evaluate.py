@@ -28,6 +28,10 @@ from harness.config import RunConfig
 from harness.envs import HarnessError, TaskSpec, get_task, make_env, run_episode
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+VIDEO_FPS = 30.0
+"""default frame rate of a video: a frame every 4th step of MuJoCo tasks simulated at 125 Hz.
+Offscreen rendering without a GPU (Mesa's llvmpipe) is slow, a few frames per second on a
+loaded 2-core machine (BENCHMARKS.md), so frames nobody would see are not rendered."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,10 @@ class Evaluation:
     returns: list[float] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
     video: Path | None = None
+    frames: int = 0
+    """frames in the video"""
+    fps: float = 0.0
+    """the video's frame rate: the simulation's, divided by the steps between frames"""
 
     @property
     def mean(self) -> float:
@@ -131,8 +139,10 @@ def evaluate(
     seed: int = 0,
     video: Path | None = None,
     render: bool = False,
+    video_fps: float = VIDEO_FPS,
 ) -> Evaluation:
-    """``episodes`` episodes from seeds ``seed, seed + 1, ...``; ``video`` records the first,
+    """``episodes`` episodes from seeds ``seed, seed + 1, ...``; ``video`` records the first
+    (a frame every ``round(simulation fps / video_fps)`` steps, so it plays in real time),
     ``render`` shows them all in a window."""
     if episodes < 1:
         raise HarnessError(f"--episodes must be at least 1, got {episodes}")
@@ -145,9 +155,15 @@ def evaluate(
     render_mode = "human" if render else "rgb_array" if video is not None else None
     env = make_env(task, render_mode=render_mode)
     frames: list[np.ndarray] = []
+    sim_fps = float(env.metadata.get("render_fps", 30))
+    every = max(1, round(sim_fps / video_fps)) if video_fps > 0 else 1
+    steps = 0
 
     def record(*_: Any) -> None:
-        frames.append(env.render())
+        nonlocal steps
+        if steps % every == 0:
+            frames.append(env.render())
+        steps += 1
 
     result = Evaluation(seed)
     try:
@@ -159,8 +175,8 @@ def evaluate(
     finally:
         env.close()
     if video is not None:
-        write_video(video, frames, fps=int(env.metadata.get("render_fps", 30)))
-        result.video = video
+        result.video, result.frames, result.fps = video, len(frames), sim_fps / every
+        write_video(video, frames, fps=result.fps)
     return result
 
 
@@ -175,7 +191,7 @@ def check_video_path(path: Path) -> None:
                                "(or write a .gif)") from e
 
 
-def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
+def write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
     """The frames as a video, renamed into place only once complete."""
     import imageio.v2 as imageio
 
@@ -203,6 +219,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="evaluate the latest checkpoint.pt even when actor.pt exists")
     parser.add_argument("--video", type=Path, metavar="FILE.mp4",
                         help="record the first episode (MuJoCo offscreen rendering; .mp4 or .gif)")
+    parser.add_argument("--video-fps", type=float, default=VIDEO_FPS,
+                        help=f"frames per second of the video, played in real time (default {VIDEO_FPS:g}; "
+                        "0: every simulation step)")
     parser.add_argument("--render", action="store_true", help="show the episodes in a window (needs a display)")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
 
@@ -217,13 +236,15 @@ def main(args: argparse.Namespace) -> int:
         check_video_path(args.video)
     policy = load_policy(args.run_dir, checkpoint=args.checkpoint)
     task = get_task(policy.run.task)
-    result = evaluate(policy, task, args.episodes, args.seed, video=args.video, render=args.render)
+    result = evaluate(policy, task, args.episodes, args.seed, video=args.video, render=args.render,
+                      video_fps=args.video_fps)
     print(f"policy: {policy.source} ({policy.run.algo} on {task.env_id}, step {policy.step})")
     seeds = f"seed {args.seed}" if args.episodes == 1 else f"seeds {args.seed}..{args.seed + args.episodes - 1}"
     print(f"return over {args.episodes} episode(s) ({seeds}): {result.mean:.1f} ± {result.std:.1f}")
     print("returns: " + " ".join(f"{r:.1f}" for r in result.returns))
     print("lengths: " + " ".join(str(n) for n in result.lengths))
     if result.video is not None:
-        print(f"video: {result.video} (episode 0: return {result.returns[0]:.1f}, {result.lengths[0]} frames)",
+        print(f"video: {result.video} (episode 0: return {result.returns[0]:.1f}, {result.lengths[0]} steps, "
+              f"{result.frames} frames at {result.fps:g} fps)",
               file=sys.stderr)
     return 0

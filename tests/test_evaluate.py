@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import subprocess
@@ -89,6 +90,15 @@ def test_episodes_are_seeded_seed_plus_k_and_repeat_exactly(finished):
     assert len(set(a.returns)) > 1
 
 
+def test_every_step_can_be_a_frame_and_recording_changes_no_return(finished, tmp_path):
+    pytest.importorskip("imageio_ffmpeg", reason="--video FILE.mp4 needs imageio-ffmpeg (a dependency)")
+    policy = load_policy(finished[0])
+    task = get_task("Hopper-v5")
+    plain = evaluate(policy, task, episodes=2, seed=1)
+    every = evaluate(policy, task, episodes=2, seed=1, video=tmp_path / "all.gif", video_fps=0)
+    assert every.returns == plain.returns and every.frames == plain.lengths[0] and every.fps == 125
+
+
 def test_the_command_prints_mean_std_and_every_return(finished, capsys):
     assert main(["eval", str(finished[0]), "--episodes", "3", "--seed", "2"]) == 0
     out = capsys.readouterr().out
@@ -111,8 +121,10 @@ def test_video_records_the_first_episode_headless(finished, tmp_path):
     first_length = int(re.search(r"^lengths: (\d+)", done.stdout, re.M).group(1))
     reader = imageio.get_reader(video)
     frames = [frame for frame in reader]
-    assert len(frames) == first_length and frames[0].shape == (480, 480, 3)
-    assert reader.get_meta_data()["fps"] == 125  # Hopper's 1 / dt: real time
+    # a frame every 4th step of Hopper's 125 Hz simulation (default 30 fps): real time at 31.25 fps
+    assert len(frames) == math.ceil(first_length / 4) and frames[0].shape == (480, 480, 3)
+    assert reader.get_meta_data()["fps"] == pytest.approx(31.25, abs=0.01)
+    assert f"{first_length} steps, {len(frames)} frames at 31.25 fps" in done.stderr
     assert np.std(frames[0]) > 10, "a rendered scene, not a blank frame"
     assert not list(video.parent.glob(".*tmp*")), "no temporary file left"
 
