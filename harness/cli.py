@@ -10,22 +10,26 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
+from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
 from algorithms.precision import PRECISIONS
-from harness.config import RunConfig, build, parse_overrides, read_yaml
+from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
 from harness.errors import HarnessError
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
+from harness.tasks import get_task
 from harness.tune import resolve_lambda
 
 # name → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("harness.cli", "train one algorithm on one task (or resume a stopped run)"),
-    "algos": ("harness.cli", "list the algorithms with a one-line description"),
+    "algos": ("harness.algos", "list the algorithms, or every parameter of one (harness algos NAME)"),
+    "eval": ("harness.evaluate", "evaluate a run's policy over K seeded episodes; record a video or watch it"),
     "sweep": ("harness.sweep.cli", "run a named grid of trials on Ray Tune (resume with --resume)"),
     "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
-    "report": ("harness.report", "build the PDF report of a sweep"),
+    "report": ("harness.report", "build the PDF report of a sweep or of one or more run directories"),
     "demos": ("harness.demos.cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
 
@@ -52,17 +56,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--precision", choices=PRECISIONS,
                         help=f"precision of the updates; bf16 runs the matmuls in bfloat16 with float32 "
                         f"weights and losses, faster on CPUs with AVX512-BF16/AMX (default {d.precision})")
-    parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping")
+    parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping, or a run's "
+                        "config.yaml (reproduces that run; options given beside it win)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="algorithm parameter override, repeatable (e.g. --set ratio=0.5)")
     parser.add_argument("--out", type=Path, help="run directory (default runs/ALGO_TASK_DEMOS_sSEED_TIME)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR",
                         help="continue a stopped run (with --steps: a new budget)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--track", action="store_true",
+                        help="log the run to MLflow as a sweep logs a trial (default store: mlflow.db in the run "
+                        "directory's parent; $MLFLOW_TRACKING_URI for a server)")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="print the resolved config (as the run's config.yaml) and exit, writing nothing")
 
 
 def main_run(args: argparse.Namespace) -> int:
-    from harness.trainer import Trainer  # torch: not for the commands that never train (report)
+    from harness.registry import get_algo  # torch: not for the commands that never train (report)
+    from harness.trainer import Trainer, read_run_config
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
@@ -72,12 +83,14 @@ def main_run(args: argparse.Namespace) -> int:
         if given:
             raise HarnessError(f"--resume takes its settings from the run directory (only --steps may change); "
                                f"drop {' '.join(given)}")
+        if args.dry_run:
+            run, params = read_run_config(args.resume)
+            run = run if args.steps is None else replace(run, steps=args.steps)
+            print(f"# harness run --resume {args.resume}\n{config_text(run, params)}", end="")
+            return 0
         trainer = Trainer.resume(args.resume, steps=args.steps, progress=not args.no_progress)
     else:
-        file_values = read_yaml(args.config) if args.config else {}
-        overrides = file_values.pop("params", {}) or {}
-        if not isinstance(overrides, dict):
-            raise HarnessError(f"config file {args.config}: 'params' must be a mapping")
+        file_values, overrides = read_config_file(args.config) if args.config else ({}, {})
         cli_values = {
             k: getattr(args, k)
             for k in ("algo", "task", "demos", "demos_dir", "seed", "steps", "eval_every",
@@ -93,25 +106,32 @@ def main_run(args: argparse.Namespace) -> int:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
         out = args.out or Path("runs") / run_id
+        if args.dry_run:
+            params = get_algo(run.algo).make_config(get_task(run.task), overrides)
+            print(f"# run directory: {out}\n{config_text(run, params)}", end="")
+            return 0
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
     print(f"run directory: {trainer.run_dir}", file=sys.stderr)
+    tracker = None
+    if args.track:
+        from harness.run_tracking import start_tracking
+
+        tracker, ui = start_tracking(trainer)
+        print(f"tracking: {ui}", file=sys.stderr)
     try:
         final = trainer.train()
-    except KeyboardInterrupt:
+    except BaseException as e:
+        if tracker is not None:
+            tracker.fail("".join(traceback.format_exception_only(type(e), e)).strip())
+        if not isinstance(e, KeyboardInterrupt):
+            raise
         print(f"\ninterrupted at step {trainer.step}; continue with: "
-              f"harness run --resume {trainer.run_dir}", file=sys.stderr)
+              f"harness run --resume {trainer.run_dir}" + " --track" * args.track, file=sys.stderr)
         return 130
+    if tracker is not None:
+        tracker.finish()
     print(f"finished {trainer.step} steps: eval return {float(final['eval/return_mean']):.1f} "
           f"(metrics in {trainer.run_dir / METRICS_FILE})")
-    return 0
-
-
-def main_algos(args: argparse.Namespace) -> int:
-    from harness.registry import ALGORITHMS  # imports every method, and torch
-
-    width = max(map(len, ALGORITHMS))
-    for name, entry in ALGORITHMS.items():
-        print(f"{name:<{width}}  {entry.description}")
     return 0
 
 
@@ -137,7 +157,7 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(argv).parse_args(argv)
-    handlers = {"run": main_run, "algos": main_algos}
+    handlers = {"run": main_run}
     try:
         if args.command in handlers:
             return handlers[args.command](args)

@@ -11,10 +11,11 @@ if TYPE_CHECKING:
     import gymnasium as gym
 
 
-def make_env(task: TaskSpec) -> gym.Env:
+def make_env(task: TaskSpec, render_mode: str | None = None) -> gym.Env:
     import gymnasium as gym  # here: MuJoCo's start-up is paid only when an env is made
 
-    return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, **task.make_kwargs)
+    return gym.make(task.env_id, max_episode_steps=task.max_episode_steps, render_mode=render_mode,
+                    **task.make_kwargs)
 
 
 def run_episode(

@@ -1,7 +1,9 @@
 """The report: pages in one PDF, and every figure (PNG, SVG) and table (CSV, Markdown) beside it.
 
-Pages, in order: the metadata page (budget first, loudly when reduced), Figure 4, Table 1,
-Figure 5 and Figure 6 when the sweep holds those ablations, the aggregate statistics.
+Pages, in order: the metadata page (budget first, loudly when reduced), for run directories
+their configuration, Figure 4, Table 1,
+Figure 5 and Figure 6 when the sweep holds those ablations, the aggregate statistics, the
+sample-efficiency curves and performance profiles.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from reports.load import (
     SweepResults,
     ordered,
 )
+from reports.runs import config_page, config_table
 from reports.table1 import PAPER_NOTE, SMOOTHING_RULE, partial_note, table1, table1_markdown, table1_wide
 
 LIST_LIMIT = 14  # failed / missing trials listed by name on the metadata page
@@ -57,6 +60,8 @@ def markdown_table(frame: pd.DataFrame, floatfmt: str = ".3f") -> str:
 
 
 def _seconds(value: Any) -> str:
+    if value is None:
+        return "not recorded"
     try:
         s = float(value)
     except (TypeError, ValueError):
@@ -112,7 +117,7 @@ def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str,
     counts = trials["status"].value_counts()
     launches = meta.get("launches") if isinstance(meta.get("launches"), list) else []
     rows = [
-        ("sweep", f"{results.name}   ({results.path})"
+        ("sweep" if results.source == "sweep" else "runs", f"{results.name}   ({results.path})"
                   + (f"; status {meta['status']}" if meta.get("status") else "")
                   + (f"; {len(launches)} launch{'es' * (len(launches) != 1)}" if launches else "")),
         ("description", str(meta.get("description") or "")),
@@ -145,7 +150,8 @@ def problem_trials(results: SweepResults) -> pd.DataFrame:
 
 def metadata_page(results: SweepResults) -> Figure:
     fig = Figure(figsize=figures.PAGE)
-    fig.text(0.04, 0.94, f"A-SILfD benchmark report: sweep {results.name}", fontsize=18, weight="bold")
+    what = f"sweep {results.name}" if results.source == "sweep" else results.name
+    fig.text(0.04, 0.94, f"A-SILfD benchmark report: {what}", fontsize=18, weight="bold")
     y = 0.89
     warning = budget_warning(results)
     if warning:
@@ -275,6 +281,7 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     aggregate = stats.aggregate_table(scores, reps)
     # a method without demos (REDQ) is compared with A-SILfD under every demo set
     improvement = stats.improvement_table(results.by_demo_set(scores), reps)
+    curves, profiles = stats.curve_table(results, reps), stats.profile_table(scores, reps)
     report.table1, report.aggregate, report.improvement = table, aggregate, improvement
     methods = results.trials.drop_duplicates("method")
     colors = figures.method_colors(list(zip(methods["method"], methods["algo"], methods["variant"])))
@@ -289,6 +296,8 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
         stats_notes.append(f"REDUCED BUDGET: {results.budget:,} steps per trial (paper: {PAPER_STEPS:,}).")
     with PdfPages(out, metadata={"Title": f"A-SILfD report: {results.name}", "Creator": "harness report"}) as pdf:
         _write_figure(report, pdf, metadata_page(results), None, "metadata")
+        if results.configs:
+            _write_figure(report, pdf, config_page(results), None, "configuration")
         _write_figure(report, pdf, figures.figure4(results, colors, notes), "figure4_learning_curves", "figure 4")
         _write_figure(report, pdf, table_page(table), None, "table 1")
         for name, page, make in (("figure5_constraint", "figure 5", figures.figure5),
@@ -298,13 +307,19 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
                 _write_figure(report, pdf, fig, name, page)
         _write_figure(report, pdf, figures.stats_figure(aggregate, improvement, colors, stats_notes),
                       "statistics", "statistics")
+        _write_figure(report, pdf, figures.efficiency_figure(curves, profiles, colors, stats_notes[1:]),
+                      "sample_efficiency", "sample efficiency")
     report.files.insert(0, out)
     _write_table(report, table, "table1", table1_markdown(table))
     _write_table(report, aggregate, "statistics_aggregate")
     _write_table(report, improvement, "statistics_improvement")
     _write_table(report, scores, "statistics_scores")
+    _write_table(report, curves, "statistics_curves")
+    _write_table(report, profiles, "statistics_profiles")
     trials = results.trials.drop(columns=["params"])
     _write_table(report, trials, "trials")
+    if results.configs:
+        _write_table(report, config_table(results), "config")
     meta = pd.DataFrame(metadata(results, everything=True), columns=["field", "value"])
     warning = budget_warning(results)
     _write_table(report, meta, "metadata", (f"**{warning}**\n\n" if warning else "") + markdown_table(meta))

@@ -10,7 +10,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("algorithms", "baselines", "harness", "reports")
 # Packages a module may import inside a function: optional or slow to import.
-HEAVY = {"ray", "mlflow", "optuna", "minari", "torch", "gymnasium", "yaml", "matplotlib", "pandas", "scipy"}
+HEAVY = {"ray", "mlflow", "optuna", "minari", "torch", "gymnasium", "yaml", "matplotlib", "pandas", "scipy",
+         "imageio", "imageio_ffmpeg"}
 
 
 def module_name(path: Path) -> str:
@@ -74,9 +75,11 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     """A project module imported inside a function would hide a cycle or a start-up cost; only
     the command modules defer the modules that pull in Ray or torch, and say so."""
     deferred_ok = {  # importer → project modules it may import inside functions
-        "harness.cli": {"harness.trainer", "harness.registry"},  # torch: `harness report` runs without it
+        "harness.cli": {"harness.trainer", "harness.registry", "harness.run_tracking"},  # torch, mlflow
+        "harness.algos": {"harness.registry"},  # torch
+        "harness.evaluate": {"algorithms.networks", "harness.registry", "harness.trainer"},  # torch
         "harness.sweep.cli": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
-        "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf"},  # matplotlib, pandas
+        "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf", "reports.runs"},  # pandas
         "harness.tune": {"harness.registry", "harness.trainer"},  # torch: tuned-λ files are read without it
     }
     modules = project_modules()

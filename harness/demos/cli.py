@@ -18,15 +18,15 @@ import sys
 from pathlib import Path
 
 from harness.config import parse_overrides
-from harness.demos.errors import DemoError
+from harness.demos.errors import DemoError, FetchError
 from harness.demos.fetch import fetch_sources
 from harness.demos.generate import generate_demos
 from harness.demos.loading import load_demos
 from harness.demos.minari import export_minari
 from harness.demos.naming import FOLDERS, PAPER_QUALITIES, resolve_demos_dir
 from harness.demos.sources import resolve_base_url, select_sources
-from harness.demos.store import ensure_demos, import_demos, inventory
-from harness.errors import HarnessError
+from harness.demos.store import ensure_demos, fetch_fix_hint, import_demos, inventory
+from harness.errors import HarnessError, did_you_mean
 from harness.tasks import TASKS, get_task
 
 
@@ -126,7 +126,14 @@ def main_fetch(args: argparse.Namespace) -> int:
     demos_dir = _demos_dir(args)
     sources = select_sources(families, qualities)
     print(f"fetching {len(sources)} files from {resolve_base_url(args.base_url)} into {demos_dir}")
-    results = fetch_sources(sources, demos_dir, args.base_url, log=print)
+    results = []
+    for source in sources:
+        try:
+            results += fetch_sources([source], demos_dir, args.base_url, log=print)
+        except FetchError as e:  # the fix hint `harness run` gives for the same failure
+            task = next(t for t in TASKS.values() if t.family == source.family)
+            quality = source.quality if source.quality in PAPER_QUALITIES else f"expert --name {source.quality}"
+            raise FetchError(f"{e}; {fetch_fix_hint(task, quality)}") from None
     counts = {s: sum(r.status == s for r in results) for s in ("downloaded", "replaced", "present", "skipped")}
     print(", ".join(f"{n} {s}" for s, n in counts.items() if n) + " (SHA-256 verified)")
     return 0
@@ -196,8 +203,9 @@ def main_show(args: argparse.Namespace) -> int:
         return 0
     tasks = [task] if task else list(TASKS.values()) if args.name == "mixed" else []
     if not tasks:
+        known = sorted({e.name for e in inventory(demos_dir)} | {"mixed"})
         raise HarnessError(f"no stored demo set {args.name!r} in {demos_dir} (see `harness demos list`); "
-                           "for minari:<id> or a file, give --task")
+                           f"for minari:<id> or a file, give --task.{did_you_mean(args.name, known)}")
     shown = 0
     for t in tasks:
         try:

@@ -21,6 +21,7 @@ from harness.demos.errors import DemoError, MissingDemos
 from harness.demos.minari import load_minari_demos
 from harness.demos.naming import DEMO_SETS, PAPER_QUALITIES, file_glob, is_set_name, resolve_demos_dir, set_dir
 from harness.demos.paper_format import load_paper_file
+from harness.errors import did_you_mean
 from harness.tasks import TaskSpec
 
 MAX_FILE_BYTES = 2 * 1024**3
@@ -63,9 +64,11 @@ def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demo
         return load_demo_file(find_demo_file(demos_dir, task, spec), task)
     if path.suffix == ".npz" or path.exists():
         return load_demo_file(path, task)
+    stored = sorted(d.name for d in demos_dir.iterdir() if is_set_name(d.name)) if demos_dir.is_dir() else []
     raise DemoError(
         f"demos {spec!r} is neither a demo set ({', '.join(DEMO_SETS)}, or a set stored in "
-        f"{demos_dir}: see `harness demos list`), minari:<dataset_id>, nor an existing file"
+        f"{demos_dir}: see `harness demos list`), minari:<dataset_id>, nor an existing file."
+        f"{did_you_mean(spec, [*DEMO_SETS, 'none', *stored])}"
     )
 
 

@@ -48,6 +48,12 @@ def alternatives(task: TaskSpec, quality: str) -> str:
             f"or make one with `harness demos generate --task {task.env_id}`")
 
 
+def fetch_fix_hint(task: TaskSpec, quality: str) -> str:
+    """What to do when a fetch fails (``harness run``, ``sweep`` and ``demos fetch`` all say it)."""
+    return (f"to fix: check the network, or use a mirror (`harness demos fetch --task {task.env_id} "
+            f"--base-url URL`, or $HARNESS_DEMOS_URL), or {alternatives(task, quality)}")
+
+
 def ensure_demos(spec: str, task: TaskSpec, demos_dir: Path | str | None = None, fetch: bool = True,
                  base_url: str | None = None,
                  log: Callable[[str], None] | None = _stderr) -> Demonstrations | None:
@@ -78,10 +84,7 @@ def ensure_demos(spec: str, task: TaskSpec, demos_dir: Path | str | None = None,
             try:
                 fetch_source(source, demos_dir, base_url)
             except FetchError as e:
-                raise FetchError(
-                    f"{e}; to fix: check the network, or use a mirror (`harness demos fetch --task "
-                    f"{task.env_id} --base-url URL`, or $HARNESS_DEMOS_URL), or "
-                    f"{alternatives(task, missing.quality)}") from None
+                raise FetchError(f"{e}; {fetch_fix_hint(task, missing.quality)}") from None
             fetched.add(missing.quality)
 
 

@@ -24,7 +24,6 @@ import json
 import logging
 import os
 import platform
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -44,7 +43,7 @@ from harness.rundir import SWEEP_FILE, is_finished, read_status, trial_dir
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, select
 from harness.sweep.progress import ProgressView
-from harness.sweep.tracking import end_sweep_run, start_sweep_run, ui_command
+from harness.sweep.tracking import end_sweep_run, git_commit, start_sweep_run, ui_command
 from harness.sweep.worker import demos_key, run_trial, tune_trial_id
 from harness.tasks import get_task
 
@@ -104,18 +103,6 @@ def storage_root(storage: str) -> Path:
             )
         return Path(uri.path).resolve()
     return Path(storage).expanduser().resolve()
-
-
-def git_commit() -> str | None:
-    root = Path(__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                                text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return f"{commit}-dirty" if dirty else commit
 
 
 def package_versions() -> dict[str, str]:

@@ -19,6 +19,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from harness.device import resolve_device
 from harness.probe import Rates, probe, random_demos, trial_seconds
 from harness.registry import get_algo
 from harness.sweep.grid import Trial
@@ -42,8 +43,6 @@ def hours(seconds: float) -> str:
 def estimate(trials: Sequence[Trial], trial_cpus: int, machines: Sequence[int] = (1, 4, 16),
              steps: int = PROBE_STEPS, log=print) -> dict[str, Any]:
     """Probe, print the table and return its numbers."""
-    from harness.device import resolve_device
-
     groups: dict[tuple[str, str, str], list[Trial]] = {}
     for t in trials:
         groups.setdefault((t.algo, t.task, t.variant), []).append(t)
