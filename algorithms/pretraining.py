@@ -1,7 +1,8 @@
 """Offline phases on the demonstrations, before online training: behaviour cloning and LfD.
 
 The two ways the paper's baselines use a few demonstrations D before RL (REDQ-BC, REDQ-LfD
-and the TD3 variants of its Figure 3), each a mixin over ``ActorCritic`` plus a config mixin:
+and the TD3 variants of its Figure 3), each a mixin over ``ActorCritic`` plus a config mixin
+(LfD's also over ``AdvantageWeighted``, the offline-to-online AWAC and IQL of its Figure 4):
 
 - ``BCPretraining``: behaviour cloning of the actor alone (Pomerleau 1991), ``bc_steps`` Adam
   steps on mini-batches of b demonstration pairs,
@@ -12,8 +13,8 @@ and the TD3 variants of its Figure 3), each a mixin over ``ActorCritic`` plus a 
   optimizers are untouched, and the demonstrations are not used online.
 - ``DemoReplayPretraining`` (LfD: DDPGfD, Večerík et al. 2017; DQfD, Hester et al. 2018): the
   demonstrations go into the replay buffer B_m (marked ``is_demo``), then ``pretrain_steps`` of
-  the method's own update (``ActorCritic.train_step``: critic TD loss, delayed actor loss,
-  Polyak) on batches drawn from them alone. They stay in B_m for online training (until its
+  the method's own update (its ``train_step``; for ``ActorCritic``: critic TD loss, delayed
+  actor loss, Polyak) on batches drawn from them alone. They stay in B_m for online training (until its
   first-in first-out eviction reaches them, after ``buffer_capacity`` − |D| online steps).
 
 A baseline lists the mixins before its algorithm: ``class REDQBC(BCPretraining, REDQ)`` and
@@ -23,14 +24,14 @@ fields (not ``ActorCriticConfig``'s), so they never reset the algorithm's defaul
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
-from algorithms.actor_critic import ActorCritic
-from algorithms.base import Demonstrations
+from algorithms.base import Algorithm, Batch, Demonstrations
 from algorithms.buffers import ReplayBuffer
 from algorithms.networks import Actor
 
@@ -110,10 +111,16 @@ def add_demonstrations(replay: ReplayBuffer, demos: Demonstrations) -> None:
     replay.extend(demos.buffer_arrays())
 
 
-class _Pretrained(ActorCritic):
-    """Counts the offline steps taken, so the checkpoint after the offline phase records it."""
+class _Pretrained(Algorithm):
+    """Counts the offline steps taken, so the checkpoint after the offline phase records it.
+
+    A mixin over any method with a replay buffer and a ``train_step(batch)``: ``ActorCritic``
+    (the TD3 / REDQ family) or ``AdvantageWeighted`` (AWAC, IQL)."""
 
     pretrain_steps_done: int = 0
+    replay: ReplayBuffer
+    sample_batch: Callable[[], Batch]
+    train_step: Callable[[Batch], dict[str, float]]
 
     def state_dict(self) -> dict[str, Any]:
         return {**super().state_dict(), "pretrain_steps_done": self.pretrain_steps_done}
@@ -128,6 +135,10 @@ class BCPretraining(_Pretrained):
 
     uses_demos = True
     cfg: Any  # the algorithm's config with BCPretrainingConfig's fields
+    actor: Actor  # an ActorCritic's deterministic actor and its target
+    actor_target: Actor
+    device: torch.device
+    rng: np.random.Generator
 
     def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         if demos is None:  # --demos none: nothing to clone, the method is its base algorithm

@@ -8,6 +8,8 @@ from typing import Any
 from algorithms.asilfd import AUTHORS_TASK_DEFAULTS, ASILfD
 from algorithms.base import Algorithm
 from algorithms.pretraining import AUTHORS_PRETRAIN_STEPS
+from baselines.awac import AWAC
+from baselines.iql import IQL
 from baselines.redq import REDQ
 from baselines.redq_bc import REDQBC
 from baselines.redq_lfd import REDQLfD
@@ -52,6 +54,16 @@ ALGORITHMS: dict[str, AlgoEntry] = {
     "td3_lfd": AlgoEntry(
         TD3LfD,
         "TD3 pre-trained offline on the demos in its replay buffer, which keeps them online (Fig. 3 'TD3-LfD')",
+        AUTHORS_PRETRAIN_STEPS,
+    ),
+    "awac": AlgoEntry(
+        AWAC,
+        "AWAC (Nair et al. 2020) offline on the demos, then online with them in the buffer: exp(A/λ)-weighted policy",
+        AUTHORS_PRETRAIN_STEPS,
+    ),
+    "iql": AlgoEntry(
+        IQL,
+        "IQL (Kostrikov et al. 2022) offline on the demos, fine-tuned online: expectile V, exp(βA)-weighted actor",
         AUTHORS_PRETRAIN_STEPS,
     ),
 }

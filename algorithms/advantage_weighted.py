@@ -1,0 +1,248 @@
+"""The offline-to-online update that AWAC and IQL specialise: a stochastic actor fitted by
+advantage-weighted maximum likelihood of the buffer's actions, and a critic ensemble.
+
+Tanh-squashed Gaussian actor π_θ (``stochastic.py``), critics Q_φ1..Q_φN (the shared
+vectorised ensemble, N = 2) with Polyak-averaged targets. Per update, on one batch:
+
+    (value step: IQL only)
+    L_actor  = −mean_batch w(s, a) · log π_θ(a|s),    w = f(A(s, a)) detached
+    L_critic = mean_{i, batch} (Q_φi(s, a) − y)²
+    φ_i' ← τφ_i + (1−τ)φ_i'
+
+A method says how its target y, its advantage A and its weights w are formed (``td_target``,
+``advantage``, ``weights``) and may add a value step (``update_value``). The actor steps before
+the critics, so that both see the critics as they were when the batch was drawn (AWAC's
+reference trainer computes both losses first; IQL's actor reads only the target critics).
+
+The schedule is LfD's (``pretraining.DemoReplayPretraining``): the demonstrations go into the
+replay buffer, ``pretrain_steps`` updates on them alone, then online training with them kept.
+Online, the actor explores by sampling from π (no noise schedule), from the first step.
+"""
+
+from __future__ import annotations
+
+import copy
+from abc import abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from algorithms.base import Algorithm, Batch, Demonstrations, Transition
+from algorithms.buffers import ReplayBuffer, to_batch
+from algorithms.networks import CRITIC_INITS, CriticEnsemble, soft_update
+from algorithms.stochastic import TanhGaussianActor, weighted_log_likelihood_loss
+
+
+@dataclass(frozen=True)
+class AdvantageWeightedConfig:
+    actor_hidden: tuple[int, ...] = (256, 256)
+    """hidden layer sizes of the actor"""
+    critic_hidden: tuple[int, ...] = (256, 256)
+    """hidden layer sizes of the critics (and of IQL's value network)"""
+    num_critics: int = 2
+    """N, critics in the ensemble; targets and advantages take the min over all N"""
+    gamma: float = 0.99
+    """discount γ"""
+    tau: float = 0.005
+    """Polyak coefficient τ for the target critics, every update"""
+    batch_size: int = 256
+    """mini-batch size b"""
+    actor_lr: float = 3e-4
+    """actor Adam learning rate"""
+    critic_lr: float = 3e-4
+    """critic (and value) Adam learning rate"""
+    actor_weight_decay: float = 0.0
+    """L2 weight decay of the actor's Adam"""
+    log_std_min: float = -5.0
+    """lower clamp of the actor's log σ"""
+    log_std_max: float = 2.0
+    """upper clamp of the actor's log σ"""
+    state_dependent_std: bool = False
+    """σ from a network head (SAC) instead of one learned vector (AWAC's and IQL's code)"""
+    action_eps: float = 1e-4
+    """buffer actions are clipped to ±limit·(1 − action_eps) before atanh in log π(a|s)"""
+    critic_init: str = "linear"
+    """critic weights: 'linear' (nn.Linear's, as both reference codes) or 'authors' (A-SILfD's)"""
+    start_steps: int = 0
+    """uniformly random actions first: none, the pre-trained policy acts from the start"""
+    buffer_capacity: int = 1_000_000
+    """replay buffer capacity (demos and online data together)"""
+
+    def __post_init__(self) -> None:
+        for name in ("num_critics", "batch_size", "buffer_capacity"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("actor_lr", "critic_lr"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        for name in ("actor_weight_decay", "start_steps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
+        if not (0.0 <= self.gamma <= 1.0 and 0.0 < self.tau <= 1.0):
+            raise ValueError(f"need 0 ≤ gamma ≤ 1 and 0 < tau ≤ 1, got gamma={self.gamma}, tau={self.tau}")
+        if not self.log_std_min < self.log_std_max:
+            raise ValueError(f"need log_std_min < log_std_max, got {self.log_std_min} and {self.log_std_max}")
+        if not 0.0 < self.action_eps < 1.0:
+            raise ValueError(f"action_eps must be in (0, 1), got {self.action_eps}")
+        if self.critic_init not in CRITIC_INITS:
+            raise ValueError(f"critic_init {self.critic_init!r} is not one of {CRITIC_INITS}")
+
+
+class AdvantageWeighted(Algorithm):
+    """Stochastic actor + critic ensemble, trained by advantage-weighted regression."""
+
+    Config = AdvantageWeightedConfig
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        act_limit: float,
+        cfg: AdvantageWeightedConfig,
+        seed: int,
+        device: str | torch.device = "cpu",
+    ):
+        self.cfg = cfg
+        self.obs_dim, self.act_dim, self.act_limit = obs_dim, act_dim, act_limit
+        self.device = torch.device(device)
+        torch.manual_seed(seed)  # network initialisation
+        self.rng = np.random.default_rng(seed)  # batch indices, random start actions
+        self.torch_rng = torch.Generator(device=self.device).manual_seed(seed)  # policy samples
+
+        self.actor = TanhGaussianActor(
+            obs_dim, act_dim, cfg.actor_hidden, act_limit, cfg.log_std_min, cfg.log_std_max,
+            cfg.state_dependent_std, cfg.action_eps,
+        ).to(self.device)
+        self.critics = CriticEnsemble(
+            obs_dim, act_dim, cfg.critic_hidden, cfg.num_critics, cfg.critic_init
+        ).to(self.device)
+        self.critics_target = copy.deepcopy(self.critics).requires_grad_(False)
+        fused = self.device.type in ("cpu", "cuda")
+        self.actor_optimizer = torch.optim.Adam(
+            self.actor.parameters(), lr=cfg.actor_lr, weight_decay=cfg.actor_weight_decay, fused=fused
+        )
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr, fused=fused)
+        self.replay = ReplayBuffer(obs_dim, act_dim, cfg.buffer_capacity)
+        self.env_steps = 0
+        self.updates = 0
+
+    # ----------------------------------------------------------------- acting and storing
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+        return {}
+
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        limit = self.act_limit
+        if explore and self.env_steps < self.cfg.start_steps:
+            return self.rng.uniform(-limit, limit, self.act_dim).astype(np.float32)
+        with torch.no_grad():
+            obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+            action = self.actor.sample(obs_t, self.torch_rng)[0] if explore else self.actor(obs_t)
+        return action[0].cpu().numpy().astype(np.float32)
+
+    def observe(self, transition: Transition) -> None:
+        self.replay.add(transition)
+        self.env_steps += 1
+
+    def end_episode(self) -> None:
+        pass
+
+    # ----------------------------------------------------------------- learning
+    def sample_batch(self) -> Batch:
+        idx = self.replay.sample_indices(self.rng, self.cfg.batch_size)
+        return to_batch([self.replay.gather(idx)], self.device)
+
+    def update(self) -> dict[str, float]:
+        if len(self.replay) <= self.cfg.batch_size:
+            return {}
+        return self.train_step(self.sample_batch())
+
+    def train_step(self, batch: Batch) -> dict[str, float]:
+        """One update of every network on ``batch`` (online: one per environment step; offline
+        pre-training calls it on demonstration batches)."""
+        metrics = self.update_value(batch)
+        metrics.update(self.update_actor(batch))
+        metrics.update(self.update_critics(batch))
+        soft_update(self.critics_target, self.critics, self.cfg.tau)
+        self.updates += 1
+        return metrics
+
+    def update_value(self, batch: Batch) -> dict[str, float]:
+        """A value network's step before the others (IQL's V); none by default."""
+        return {}
+
+    @abstractmethod
+    def td_target(self, batch: Batch) -> torch.Tensor:
+        """y, (B,), no gradient."""
+
+    @abstractmethod
+    def advantage(self, batch: Batch) -> torch.Tensor:
+        """A(s, a) of the batch's actions, (B,), no gradient."""
+
+    @abstractmethod
+    def weights(self, advantage: torch.Tensor) -> torch.Tensor:
+        """w = f(A), (B,)."""
+
+    def update_critics(self, batch: Batch) -> dict[str, float]:
+        y = self.td_target(batch)  # (B,)
+        q = self.critics(batch.obs, batch.actions)  # (N, B)
+        assert q.shape == (self.cfg.num_critics, len(y)), q.shape
+        critic_loss = ((q - y) ** 2).mean()
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        return {"losses/critic": critic_loss.item(), "losses/q_mean": q.mean().item()}
+
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+        advantage = self.advantage(batch)  # (B,)
+        w = self.weights(advantage)  # (B,)
+        log_prob = self.actor.log_prob(batch.obs, batch.actions)  # (B,)
+        loss = weighted_log_likelihood_loss(log_prob, w)
+        return loss, {
+            "losses/advantage": advantage.mean().item(),
+            "losses/weight_max": w.max().item(),
+            "losses/log_prob": log_prob.mean().item(),
+        }
+
+    def update_actor(self, batch: Batch) -> dict[str, float]:
+        loss, metrics = self.actor_loss(batch)
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.actor_optimizer.step()
+        return {"losses/actor": loss.item(), **metrics}
+
+    # ----------------------------------------------------------------- logging and state
+    def stats(self) -> dict[str, float]:
+        return {"buffer/size_m": float(len(self.replay))}
+
+    def actor_state_dict(self) -> dict[str, torch.Tensor]:
+        return self.actor.state_dict()
+
+    def modules(self) -> dict[str, Any]:
+        """Everything with a ``state_dict``, by checkpoint key (subclasses add theirs)."""
+        return {
+            "actor": self.actor,
+            "critics": self.critics,
+            "critics_target": self.critics_target,
+            "actor_optimizer": self.actor_optimizer,
+            "critic_optimizer": self.critic_optimizer,
+            "replay": self.replay,
+        }
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            **{key: module.state_dict() for key, module in self.modules().items()},
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": self.torch_rng.get_state(),
+            "env_steps": self.env_steps,
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for key, module in self.modules().items():
+            module.load_state_dict(state[key])
+        self.rng.bit_generator.state = state["rng"]
+        self.torch_rng.set_state(state["torch_rng"])
+        self.env_steps = int(state["env_steps"])
+        self.updates = int(state["updates"])
