@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.base import Algorithm, Batch, Demonstrations, Transition
-from algorithms.buffers import ReplayBuffer, to_batch
+from algorithms.base import Batch
 from algorithms.networks import CRITIC_INITS, Actor, CriticEnsemble, soft_update
+from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
 
 ACTOR_Q = ("mean", "first")
 
@@ -107,10 +107,11 @@ def normalised_q_bc_loss(
     return -q_coef * q_pi.mean() / q_pi.abs().mean().detach() + bc_coef * bc_term, bc_term
 
 
-class ActorCritic(Algorithm):
+class ActorCritic(OffPolicyAlgorithm):
     """Deterministic actor + critic ensemble, trained online from its own replay buffer B_m."""
 
     Config = ActorCriticConfig
+    COUNTERS = ("env_steps", "critic_updates")
 
     def __init__(
         self,
@@ -121,13 +122,7 @@ class ActorCritic(Algorithm):
         seed: int,
         device: str | torch.device = "cpu",
     ):
-        self.cfg = cfg
-        self.obs_dim, self.act_dim, self.act_limit = obs_dim, act_dim, act_limit
-        self.device = torch.device(device)
-        torch.manual_seed(seed)  # network initialisation
-        self.rng = np.random.default_rng(seed)  # batch indices, exploration
-        self.torch_rng = torch.Generator(device=self.device).manual_seed(seed)  # target noise, M
-
+        super().__init__(obs_dim, act_dim, act_limit, cfg, seed, device)
         self.actor = Actor(obs_dim, act_dim, cfg.hidden, act_limit).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critics = CriticEnsemble(
@@ -138,42 +133,20 @@ class ActorCritic(Algorithm):
         fused = self.device.type in ("cpu", "cuda")
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, fused=fused)
         self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr, fused=fused)
-        self.replay = ReplayBuffer(obs_dim, act_dim, cfg.buffer_capacity)
-
-        self.env_steps = 0
         self.critic_updates = 0
 
-    # ----------------------------------------------------------------- acting and storing
-    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
-        return {}
-
-    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        limit = self.act_limit
-        if explore and self.env_steps < self.cfg.start_steps:
-            return self.rng.uniform(-limit, limit, self.act_dim).astype(np.float32)
-        with torch.no_grad():
-            obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
-            action = self.actor(obs_t).cpu().numpy()
-        if explore:
-            noise = self.rng.normal(0.0, self.cfg.exploration_noise * limit, self.act_dim)
-            action = np.clip(action + noise, -limit, limit)
-        return action.astype(np.float32)
-
-    def observe(self, transition: Transition) -> None:
-        self.replay.add(transition)
-        self.env_steps += 1
-
-    def end_episode(self) -> None:
-        pass
+    # ----------------------------------------------------------------- acting
+    def policy_action(self, obs: torch.Tensor, explore: bool) -> np.ndarray:
+        action = self.actor(obs).cpu().numpy()
+        if explore:  # Gaussian exploration noise, clipped to the bounds
+            noise = self.rng.normal(0.0, self.cfg.exploration_noise * self.act_limit, self.act_dim)
+            action = np.clip(action + noise, -self.act_limit, self.act_limit)
+        return action
 
     # ----------------------------------------------------------------- learning
     def ready(self) -> bool:
         """Updates start once B_m holds more than one batch (Algorithm 1, line 9)."""
         return len(self.replay) > self.cfg.batch_size
-
-    def sample_batch(self) -> Batch:
-        idx = self.replay.sample_indices(self.rng, self.cfg.batch_size)
-        return to_batch([self.replay.gather(idx)], self.device)
 
     def update(self) -> dict[str, float]:
         if not self.ready():
@@ -222,9 +195,7 @@ class ActorCritic(Algorithm):
         q = self.critics(batch.obs, batch.actions)  # (N, B)
         assert q.shape == (self.cfg.num_critics, len(y)), q.shape
         critic_loss = ((q - y) ** 2).mean()
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_optimizer.step()
+        optimizer_step(self.critic_optimizer, critic_loss)
         return {"losses/critic": critic_loss.item(), "losses/q_mean": q.mean().item()}
 
     def policy_q(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -240,42 +211,17 @@ class ActorCritic(Algorithm):
 
     def update_actor(self, batch: Batch) -> dict[str, float]:
         loss, metrics = self.actor_loss(batch)
-        self.actor_optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.actor_optimizer.step()
+        optimizer_step(self.actor_optimizer, loss)
         return {"losses/actor": loss.item(), **metrics}
 
-    # ----------------------------------------------------------------- logging and state
-    def stats(self) -> dict[str, float]:
-        return {"buffer/size_m": float(len(self.replay))}
-
-    def actor_state_dict(self) -> dict[str, torch.Tensor]:
-        return self.actor.state_dict()
-
-    def state_dict(self) -> dict[str, Any]:
+    # ----------------------------------------------------------------- state
+    def modules(self) -> dict[str, Any]:
         return {
-            "actor": self.actor.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critics": self.critics.state_dict(),
-            "critics_target": self.critics_target.state_dict(),
-            "actor_optimizer": self.actor_optimizer.state_dict(),
-            "critic_optimizer": self.critic_optimizer.state_dict(),
-            "replay": self.replay.state_dict(),
-            "rng": self.rng.bit_generator.state,
-            "torch_rng": self.torch_rng.get_state(),
-            "env_steps": self.env_steps,
-            "critic_updates": self.critic_updates,
+            "actor": self.actor,
+            "actor_target": self.actor_target,
+            "critics": self.critics,
+            "critics_target": self.critics_target,
+            "actor_optimizer": self.actor_optimizer,
+            "critic_optimizer": self.critic_optimizer,
+            "replay": self.replay,
         }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.actor_target.load_state_dict(state["actor_target"])
-        self.critics.load_state_dict(state["critics"])
-        self.critics_target.load_state_dict(state["critics_target"])
-        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
-        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
-        self.replay.load_state_dict(state["replay"])
-        self.rng.bit_generator.state = state["rng"]
-        self.torch_rng.set_state(state["torch_rng"])
-        self.env_steps = int(state["env_steps"])
-        self.critic_updates = int(state["critic_updates"])

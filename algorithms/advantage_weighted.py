@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.base import Algorithm, Batch, Demonstrations, Transition
-from algorithms.buffers import ReplayBuffer, to_batch
+from algorithms.base import Batch
 from algorithms.networks import CRITIC_INITS, CriticEnsemble, soft_update
+from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
 from algorithms.stochastic import TanhGaussianActor, weighted_log_likelihood_loss
 
 
@@ -90,10 +90,11 @@ class AdvantageWeightedConfig:
             raise ValueError(f"critic_init {self.critic_init!r} is not one of {CRITIC_INITS}")
 
 
-class AdvantageWeighted(Algorithm):
+class AdvantageWeighted(OffPolicyAlgorithm):
     """Stochastic actor + critic ensemble, trained by advantage-weighted regression."""
 
     Config = AdvantageWeightedConfig
+    COUNTERS = ("env_steps", "updates")
 
     def __init__(
         self,
@@ -104,13 +105,7 @@ class AdvantageWeighted(Algorithm):
         seed: int,
         device: str | torch.device = "cpu",
     ):
-        self.cfg = cfg
-        self.obs_dim, self.act_dim, self.act_limit = obs_dim, act_dim, act_limit
-        self.device = torch.device(device)
-        torch.manual_seed(seed)  # network initialisation
-        self.rng = np.random.default_rng(seed)  # batch indices, random start actions
-        self.torch_rng = torch.Generator(device=self.device).manual_seed(seed)  # policy samples
-
+        super().__init__(obs_dim, act_dim, act_limit, cfg, seed, device)
         self.actor = TanhGaussianActor(
             obs_dim, act_dim, cfg.actor_hidden, act_limit, cfg.log_std_min, cfg.log_std_max,
             cfg.state_dependent_std, cfg.action_eps,
@@ -124,35 +119,14 @@ class AdvantageWeighted(Algorithm):
             self.actor.parameters(), lr=cfg.actor_lr, weight_decay=cfg.actor_weight_decay, fused=fused
         )
         self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr, fused=fused)
-        self.replay = ReplayBuffer(obs_dim, act_dim, cfg.buffer_capacity)
-        self.env_steps = 0
         self.updates = 0
 
-    # ----------------------------------------------------------------- acting and storing
-    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
-        return {}
-
-    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        limit = self.act_limit
-        if explore and self.env_steps < self.cfg.start_steps:
-            return self.rng.uniform(-limit, limit, self.act_dim).astype(np.float32)
-        with torch.no_grad():
-            obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-            action = self.actor.sample(obs_t, self.torch_rng)[0] if explore else self.actor(obs_t)
-        return action[0].cpu().numpy().astype(np.float32)
-
-    def observe(self, transition: Transition) -> None:
-        self.replay.add(transition)
-        self.env_steps += 1
-
-    def end_episode(self) -> None:
-        pass
+    def policy_action(self, obs: torch.Tensor, explore: bool) -> np.ndarray:
+        obs = obs.unsqueeze(0)  # (1, obs_dim)
+        action = self.actor.sample(obs, self.torch_rng)[0] if explore else self.actor(obs)
+        return action[0].cpu().numpy()
 
     # ----------------------------------------------------------------- learning
-    def sample_batch(self) -> Batch:
-        idx = self.replay.sample_indices(self.rng, self.cfg.batch_size)
-        return to_batch([self.replay.gather(idx)], self.device)
-
     def update(self) -> dict[str, float]:
         if len(self.replay) <= self.cfg.batch_size:
             return {}
@@ -189,9 +163,7 @@ class AdvantageWeighted(Algorithm):
         q = self.critics(batch.obs, batch.actions)  # (N, B)
         assert q.shape == (self.cfg.num_critics, len(y)), q.shape
         critic_loss = ((q - y) ** 2).mean()
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_optimizer.step()
+        optimizer_step(self.critic_optimizer, critic_loss)
         return {"losses/critic": critic_loss.item(), "losses/q_mean": q.mean().item()}
 
     def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
@@ -207,20 +179,11 @@ class AdvantageWeighted(Algorithm):
 
     def update_actor(self, batch: Batch) -> dict[str, float]:
         loss, metrics = self.actor_loss(batch)
-        self.actor_optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.actor_optimizer.step()
+        optimizer_step(self.actor_optimizer, loss)
         return {"losses/actor": loss.item(), **metrics}
 
-    # ----------------------------------------------------------------- logging and state
-    def stats(self) -> dict[str, float]:
-        return {"buffer/size_m": float(len(self.replay))}
-
-    def actor_state_dict(self) -> dict[str, torch.Tensor]:
-        return self.actor.state_dict()
-
+    # ----------------------------------------------------------------- state
     def modules(self) -> dict[str, Any]:
-        """Everything with a ``state_dict``, by checkpoint key (subclasses add theirs)."""
         return {
             "actor": self.actor,
             "critics": self.critics,
@@ -229,20 +192,3 @@ class AdvantageWeighted(Algorithm):
             "critic_optimizer": self.critic_optimizer,
             "replay": self.replay,
         }
-
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            **{key: module.state_dict() for key, module in self.modules().items()},
-            "rng": self.rng.bit_generator.state,
-            "torch_rng": self.torch_rng.get_state(),
-            "env_steps": self.env_steps,
-            "updates": self.updates,
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        for key, module in self.modules().items():
-            module.load_state_dict(state[key])
-        self.rng.bit_generator.state = state["rng"]
-        self.torch_rng.set_state(state["torch_rng"])
-        self.env_steps = int(state["env_steps"])
-        self.updates = int(state["updates"])

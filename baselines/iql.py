@@ -31,6 +31,7 @@ import torch
 
 from algorithms.advantage_weighted import AdvantageWeighted, AdvantageWeightedConfig
 from algorithms.base import Batch
+from algorithms.off_policy import optimizer_step
 from algorithms.pretraining import DemoReplayPretraining, DemoReplayPretrainingConfig
 from algorithms.stochastic import ValueNetwork
 
@@ -84,9 +85,7 @@ class IQL(DemoReplayPretraining, AdvantageWeighted):
         u = self.target_q(batch) - v
         assert u.shape == (len(batch.obs),), u.shape
         value_loss = expectile_loss(u, self.cfg.expectile)
-        self.value_optimizer.zero_grad(set_to_none=True)
-        value_loss.backward()
-        self.value_optimizer.step()
+        optimizer_step(self.value_optimizer, value_loss)
         return {"losses/value": value_loss.item(), "losses/v_mean": v.mean().item()}
 
     def td_target(self, batch: Batch) -> torch.Tensor:

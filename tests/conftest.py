@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 import pytest
+import torch
 
 # ../shared/demos beside the checkout (CI lays it out the same way); HARNESS_DEMOS_DIR wins.
 SHARED_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
@@ -32,3 +33,23 @@ def demos_dir() -> Path:
     if not (DEMOS_DIR / "opolo_expert").is_dir():
         pytest.fail(f"the paper's demo files are not at {DEMOS_DIR}; set HARNESS_DEMOS_DIR")
     return DEMOS_DIR
+
+
+@pytest.fixture
+def one_thread():
+    """Torch on one thread for the test (the trainer's tests pin it themselves)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    """One Hopper-v5 expert trajectory of the paper's (~1000 transitions)."""
+    from harness.demos import load_demos
+    from harness.envs import get_task
+
+    if not (DEMOS_DIR / "opolo_expert").is_dir():
+        pytest.skip(f"the paper's demonstration files are not at {DEMOS_DIR}")
+    return load_demos("expert", get_task("Hopper-v5"), DEMOS_DIR).select([0])

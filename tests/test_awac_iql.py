@@ -16,14 +16,11 @@ from algorithms.stochastic import TanhGaussianActor, weighted_log_likelihood_los
 from baselines.awac import AWAC
 from baselines.iql import IQL, expectile_loss
 from harness.config import ConfigError
-from harness.demos import load_demos
 from harness.envs import get_task
 from harness.registry import ALGORITHMS
 from harness.trainer import ACTOR_FILE, CHECKPOINT_FILE, NOT_DETERMINISTIC, Trainer
 from tests.test_baselines import (
     ACT_DIM,
-    DEMOS_DIR,
-    HOPPER,
     OBS_DIM,
     fill,
     needs_demos,
@@ -36,19 +33,7 @@ from tests.test_baselines import (
 TINY = {"actor_hidden": (32, 32), "critic_hidden": (32, 32), "batch_size": 32}
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
-@pytest.fixture(scope="module")
-def demos():
-    if not (DEMOS_DIR / "opolo_expert").is_dir():
-        pytest.skip(f"the paper's demonstration files are not at {DEMOS_DIR}")
-    return load_demos("expert", HOPPER, DEMOS_DIR).select([0])  # one trajectory, ~1000 steps
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def make(cls, seed: int = 0, **overrides):

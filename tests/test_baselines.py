@@ -25,7 +25,6 @@ from baselines.redq_lfd import REDQLfD
 from baselines.td3 import TD3, TD3BCInit, TD3Config, TD3LfD
 from baselines.td3_bc import TD3BC
 from harness.config import RunConfig
-from harness.demos import load_demos
 from harness.envs import get_task
 from harness.registry import ALGORITHMS
 from harness.trainer import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC, Trainer
@@ -43,19 +42,7 @@ needs_demos = pytest.mark.skipif(
 )
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
-@pytest.fixture(scope="module")
-def demos():
-    if not (DEMOS_DIR / "opolo_expert").is_dir():
-        pytest.skip(f"the paper's demonstration files are not at {DEMOS_DIR}")
-    return load_demos("expert", HOPPER, DEMOS_DIR).select([0])  # one trajectory, ~1000 steps
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def make(cls, seed: int = 0, **overrides):
