@@ -11,7 +11,8 @@ Prints, from one run:
 3. environment steps/s of the online training step (act, env step, store, update) on Hopper-v5
    for A-SILfD at the default and paper-text networks and for every other registered algorithm
    at its defaults, measured after the random start steps so that every step trains;
-   A-SILfD's is set against the floor its FLOPs imply.
+   A-SILfD's is set against the floor its FLOPs imply (the FLOP model covers the TD3-style
+   update; AWAC's and IQL's rows leave those columns blank).
 
 Each figure is the median of ``--repeats`` timings.
 """
@@ -163,10 +164,13 @@ def main() -> None:
     for name, overrides, label in runs:
         rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads)
         cfg = ALGORITHMS[name].make_config(get_task("Hopper-v5"), overrides)
+        if not hasattr(cfg, "policy_delay"):  # the FLOP model is the TD3-style update's only
+            print(f"| {name} | {label} | {rate:.1f} | — | — | — |", flush=True)
+            continue
         flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay)
         gflop = flops * cfg.utd / 1e9
         ideal = floor / gflop
-        print(f"| {name} | {label} | {rate:.1f} | {gflop:.2f} | {ideal:.0f} | {rate / ideal:.0%} |")
+        print(f"| {name} | {label} | {rate:.1f} | {gflop:.2f} | {ideal:.0f} | {rate / ideal:.0%} |", flush=True)
 
 
 if __name__ == "__main__":
