@@ -18,10 +18,11 @@ from baselines.iql import IQL, expectile_loss
 from harness.config import ConfigError
 from harness.envs import get_task
 from harness.registry import ALGORITHMS
-from harness.trainer import ACTOR_FILE, CHECKPOINT_FILE, NOT_DETERMINISTIC, Trainer
+from harness.trainer import ACTOR_FILE, CHECKPOINT_FILE, Trainer
 from tests.test_baselines import (
     ACT_DIM,
     OBS_DIM,
+    assert_resume_equals_an_uninterrupted_run,
     fill,
     needs_demos,
     params,
@@ -278,17 +279,4 @@ def test_short_hopper_run_finishes_and_logs_pretraining_apart(algo, tmp_path):
 @needs_demos
 @pytest.mark.parametrize("algo", ["awac", "iql"])
 def test_resume_equals_an_uninterrupted_run(algo, tmp_path):
-    whole = tmp_path / "whole"
-    Trainer.create(small_run(algo, 400), SMALL, whole, progress=False).train()
-    parts = tmp_path / "parts"
-    Trainer.create(small_run(algo, 200), SMALL, parts, progress=False).train()
-    assert torch.load(parts / CHECKPOINT_FILE, weights_only=True)["loop"]["step"] > 0  # resumes mid-run
-    Trainer.resume(parts, steps=400, progress=False).train()
-    a, b = read_metrics(whole), read_metrics(parts)
-    assert len(a) == len(b) >= 3
-    columns = [c for c in a[0] if c not in NOT_DETERMINISTIC]
-    for row_a, row_b in zip(a, b):
-        assert {c: row_a[c] for c in columns} == {c: row_b[c] for c in columns}
-    actor_a = torch.load(whole / ACTOR_FILE, weights_only=True)
-    actor_b = torch.load(parts / ACTOR_FILE, weights_only=True)
-    assert all(torch.equal(actor_a[k], actor_b[k]) for k in actor_a)
+    assert_resume_equals_an_uninterrupted_run(algo, SMALL, tmp_path)

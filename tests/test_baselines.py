@@ -321,7 +321,11 @@ def test_short_hopper_run_finishes_and_logs(algo, tmp_path):
 @needs_demos
 @pytest.mark.parametrize("algo", ["redq", "td3_bc"])
 def test_resume_equals_an_uninterrupted_run(algo, tmp_path):
-    overrides = {**SMALL, **OFFLINE.get(algo, {})}
+    assert_resume_equals_an_uninterrupted_run(algo, {**SMALL, **OFFLINE.get(algo, {})}, tmp_path)
+
+
+def assert_resume_equals_an_uninterrupted_run(algo: str, overrides: dict, tmp_path: Path) -> None:
+    """400 steps in one go and 200 + a resume to 400 give the same metrics and actor."""
     whole = tmp_path / "whole"
     Trainer.create(small_run(algo, 400), overrides, whole, progress=False).train()
     parts = tmp_path / "parts"
