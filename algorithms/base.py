@@ -14,6 +14,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from algorithms.networks import Actor
+
 
 class Transition(NamedTuple):
     """One environment step as the trainer hands it to ``Algorithm.observe``."""
@@ -175,4 +177,11 @@ class Algorithm(ABC):
 
     @abstractmethod
     def actor_state_dict(self) -> dict[str, torch.Tensor]:
-        """The policy network's weights alone (the artifact a user deploys)."""
+        """The policy network's weights alone (the artifact a user deploys): the state of
+        ``deployed_actor``'s module, raw observation → deterministic action."""
+
+    @classmethod
+    def deployed_actor(cls, obs_dim: int, act_dim: int, act_limit: float, cfg: Any) -> torch.nn.Module:
+        """An empty module of the kind ``actor_state_dict`` fills (``actor.pt``); a deterministic
+        ``Actor`` unless the method deploys another kind."""
+        return Actor(obs_dim, act_dim, cfg.hidden, act_limit)

@@ -12,8 +12,9 @@ Prints, from one run:
 3. environment steps/s of the online training step (act, env step, store, update) on Hopper-v5
    for A-SILfD at the default and paper-text networks and for every other registered algorithm
    at its defaults, measured after the random start steps so that every step trains;
-   A-SILfD's is set against the floor its FLOPs imply; each precision of ``--precisions`` is
-   one row (bf16: the trainer's ``--precision bf16``, against the bfloat16 matmul floor).
+   A-SILfD's is set against the floor its FLOPs imply (the FLOP model covers the TD3-style
+   update; AWAC's and IQL's rows leave those columns blank); each precision of ``--precisions``
+   is one row (bf16: the trainer's ``--precision bf16``, against the bfloat16 matmul floor).
 
 Each figure is the median of ``--repeats`` timings.
 """
@@ -169,6 +170,9 @@ def main() -> None:
     for (name, overrides, label), precision in itertools.product(runs, precisions):
         rate = env_steps_rate(name, overrides, args.steps, args.repeats, args.threads, precision, device)
         cfg = ALGORITHMS[name].make_config(get_task("Hopper-v5"), overrides)
+        if not hasattr(cfg, "policy_delay"):  # the FLOP model is the TD3-style update's only
+            print(f"| {name} | {label} | {precision} | {rate:.1f} | — | — | — |", flush=True)
+            continue
         flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay)
         gflop = flops * cfg.utd / 1e9
         ideal = floors[precision] / gflop

@@ -42,7 +42,7 @@ class Policy:
     """A run's deterministic policy, callable on one observation; says what it was loaded from."""
 
     actor: Any
-    """the ``algorithms.networks.Actor`` holding the weights (on CPU, in eval mode)"""
+    """the method's deployed actor (``Algorithm.deployed_actor``) holding the weights (CPU, eval mode)"""
     run: RunConfig
     """the run's configuration (its ``config.yaml``)"""
     params: Any
@@ -64,16 +64,12 @@ def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
     the latest ``checkpoint.pt``."""
     import torch
 
-    from algorithms.networks import Actor
     from harness.registry import get_algo
     from harness.trainer import first_line, read_run_config
 
     run_dir = Path(run_dir)
     run, params = read_run_config(run_dir)
     task = get_task(run.task)
-    hidden = getattr(params, "hidden", None)
-    if hidden is None:
-        raise HarnessError(f"algorithm {run.algo!r} has no 'hidden' setting: its actor cannot be rebuilt")
     env = make_env(task)
     act_limit = float(env.action_space.high[0])
     env.close()
@@ -96,7 +92,7 @@ def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
             algo = get_algo(run.algo).cls(task.obs_dim, task.act_dim, act_limit, params, run.seed, "cpu")
             algo.load_state_dict(state["algo"])
             weights, step = algo.actor_state_dict(), int(state["loop"]["step"])
-        actor = Actor(task.obs_dim, task.act_dim, hidden, act_limit)
+        actor = get_algo(run.algo).cls.deployed_actor(task.obs_dim, task.act_dim, act_limit, params)
         actor.load_state_dict(weights)
     except (KeyError, RuntimeError, ValueError, TypeError) as e:
         raise HarnessError(f"{source} does not fit the run's config.yaml: {first_line(e)}") from e

@@ -24,7 +24,7 @@ from baselines.redq_lfd import REDQLfD
 from baselines.td3 import TD3, TD3BCInit, TD3Config, TD3LfD
 from baselines.td3_bc import TD3BC
 from harness.config import RunConfig
-from harness.demos import load_demos
+from harness.evaluate import load_policy
 from harness.registry import ALGORITHMS
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC
 from harness.tasks import get_task
@@ -35,17 +35,7 @@ HOPPER = get_task("Hopper-v5")
 OBS_DIM, ACT_DIM = HOPPER.obs_dim, HOPPER.act_dim
 TINY = {"hidden": (32, 32), "batch_size": 32}
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
-@pytest.fixture(scope="module")
-def demos(demos_dir):
-    return load_demos("expert", HOPPER, demos_dir).select([0])  # one trajectory, ~1000 steps
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def make(cls, seed: int = 0, **overrides):
@@ -289,7 +279,14 @@ def test_td3_bc_pretrains_offline_then_acts_from_the_first_step(demos):
 
 
 # ---------------------------------------------------------------------- real runs via the Trainer
-SMALL = {"hidden": [32, 32], "batch_size": 32, "start_steps": 50}
+SMALL = {"hidden": [32, 32], "actor_hidden": [32, 32], "critic_hidden": [32, 32], "batch_size": 32,
+         "start_steps": 50}
+
+
+def small_params(algo: str) -> dict:
+    """SMALL's settings that the method has, and its offline phases cut short."""
+    names = {f.name for f in fields(ALGORITHMS[algo].cls.Config)}
+    return {**{k: v for k, v in SMALL.items() if k in names}, **offline(algo)}
 
 
 def offline(algo: str) -> dict[str, int]:
@@ -310,7 +307,7 @@ def read_metrics(run_dir: Path) -> list[dict[str, str]]:
 
 @pytest.mark.parametrize("algo", BASELINES)
 def test_short_hopper_run_finishes_and_logs(algo, tmp_path, demos_dir):
-    trainer = Trainer.create(small_run(algo, 250, demos_dir), {**SMALL, **offline(algo)}, tmp_path / algo,
+    trainer = Trainer.create(small_run(algo, 250, demos_dir), small_params(algo), tmp_path / algo,
                              progress=False)
     final = trainer.train()
     rows = read_metrics(tmp_path / algo)
@@ -321,13 +318,19 @@ def test_short_hopper_run_finishes_and_logs(algo, tmp_path, demos_dir):
         assert any(k.startswith("pretrain/") for k in rows[-1])
     state = torch.load(tmp_path / algo / CHECKPOINT_FILE, weights_only=True)
     assert state["algo"]["env_steps"] > 0
-    actor = Actor(OBS_DIM, ACT_DIM, (32, 32), 1.0)
-    actor.load_state_dict(torch.load(tmp_path / algo / ACTOR_FILE, weights_only=True))
+    policy = load_policy(tmp_path / algo)  # actor.pt, as a user loads it
+    assert policy.source.name == ACTOR_FILE
+    action = policy(np.zeros(OBS_DIM, np.float32))
+    assert action.shape == (ACT_DIM,) and np.all(np.abs(action) <= 1.0)
 
 
 @pytest.mark.parametrize("algo", ["redq", "td3_bc"])
 def test_resume_equals_an_uninterrupted_run(algo, tmp_path, demos_dir):
-    overrides = {**SMALL, **offline(algo)}
+    assert_resume_equals_an_uninterrupted_run(algo, small_params(algo), tmp_path, demos_dir)
+
+
+def assert_resume_equals_an_uninterrupted_run(algo: str, overrides: dict, tmp_path: Path, demos_dir: Path) -> None:
+    """400 steps in one go and 200 + a resume to 400 give the same metrics and actor."""
     whole = tmp_path / "whole"
     Trainer.create(small_run(algo, 400, demos_dir), overrides, whole, progress=False).train()
     parts = tmp_path / "parts"

@@ -77,7 +77,7 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     deferred_ok = {  # importer → project modules it may import inside functions
         "harness.cli": {"harness.trainer", "harness.registry", "harness.run_tracking"},  # torch, mlflow
         "harness.algos": {"harness.registry"},  # torch
-        "harness.evaluate": {"algorithms.networks", "harness.registry", "harness.trainer"},  # torch
+        "harness.evaluate": {"harness.registry", "harness.trainer"},  # torch
         "harness.sweep.cli": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
         "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf", "reports.runs"},  # pandas
         "harness.tune": {"harness.registry", "harness.trainer"},  # torch: tuned-λ files are read without it
