@@ -14,7 +14,8 @@ and every ``policy_delay`` critic updates (TD3's delayed policy update)
     θ' ← τθ + (1−τ)θ',  φ_i' ← τφ_i + (1−τ)φ_i'
 
 Subclasses change the parts that differ by overriding ``sample_batch`` (where the batch comes
-from) and ``actor_loss`` (what the policy minimises). TD3 is N = M = 2 with ``actor_q="first"``;
+from), ``actor_loss`` (what the policy minimises) and, rarely, ``critic_loss`` (OPOLO adds its
+dual term there). TD3 is N = M = 2 with ``actor_q="first"``;
 REDQ-TD3 is N = 10, M = 2 with ``actor_q="mean"``.
 """
 
@@ -217,15 +218,18 @@ class ActorCritic(Algorithm):
             # Bootstrap through time-limit truncation; only termination cuts the return.
             return batch.rewards + cfg.gamma * (1.0 - batch.terminals) * q_next_min
 
-    def update_critics(self, batch: Batch) -> dict[str, float]:
+    def critic_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         y = self.td_target(batch)  # (B,)
         q = self.critics(batch.obs, batch.actions)  # (N, B)
         assert q.shape == (self.cfg.num_critics, len(y)), q.shape
-        critic_loss = ((q - y) ** 2).mean()
+        return ((q - y) ** 2).mean(), {"losses/q_mean": q.mean().item()}
+
+    def update_critics(self, batch: Batch) -> dict[str, float]:
+        critic_loss, metrics = self.critic_loss(batch)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimizer.step()
-        return {"losses/critic": critic_loss.item(), "losses/q_mean": q.mean().item()}
+        return {"losses/critic": critic_loss.item(), **metrics}
 
     def policy_q(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Q(s, a) as the actor sees it, (B,). Critic parameters get no gradient."""

@@ -8,9 +8,12 @@ from typing import Any
 from algorithms.asilfd import AUTHORS_TASK_DEFAULTS, ASILfD
 from algorithms.base import Algorithm
 from algorithms.pretraining import AUTHORS_PRETRAIN_STEPS
+from baselines.dac import DAC
+from baselines.opolo import OPOLO, OPOLO_TASK_DEFAULTS
 from baselines.redq import REDQ
 from baselines.redq_bc import REDQBC
 from baselines.redq_lfd import REDQLfD
+from baselines.sail import SAIL
 from baselines.td3 import TD3, TD3BCInit, TD3LfD
 from baselines.td3_bc import TD3BC
 from harness.config import build
@@ -54,6 +57,13 @@ ALGORITHMS: dict[str, AlgoEntry] = {
         "TD3 pre-trained offline on the demos in its replay buffer, which keeps them online (Fig. 3 'TD3-LfD')",
         AUTHORS_PRETRAIN_STEPS,
     ),
+    "dac": AlgoEntry(DAC, "DAC (Kostrikov et al. 2019) on TD3: (s, a) discriminator reward only, absorbing states"),
+    "opolo": AlgoEntry(
+        OPOLO,
+        "OPOLO (Zhu et al. 2020) on TD3: state-only (s, s') discriminator, dual objective, inverse-action regulariser",
+        OPOLO_TASK_DEFAULTS,
+    ),
+    "sail": AlgoEntry(SAIL, "SAIL (Zhu et al. 2022) on TD3: self-adaptive teacher buffer, r_env + 0.1 r_D"),
 }
 
 
