@@ -31,9 +31,11 @@ PAPER_EVAL_EVERY, PAPER_EVAL_EPISODES, PAPER_SEEDS = 2000, 10, (10, 20, 30)
 
 TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
 DEMOS_ORDER = ("expert", "mixed", "imperfect")  # Figure 4's row order
-ALGO_ORDER = ("redq", "redq_bc", "redq_lfd", "td3", "td3_bc", "asilfd")  # Table 1's row order
+# Table 1's row order, then Figure 4's imitation methods; A-SILfD last. Colours follow this order.
+ALGO_ORDER = ("redq", "redq_bc", "redq_lfd", "td3", "td3_bc", "dac", "opolo", "sail", "asilfd")
 ALGO_LABELS = {"asilfd": "A-SILfD", "redq": "REDQ", "redq_bc": "REDQ-BC", "redq_lfd": "REDQ-LfD",
-               "td3": "TD3", "td3_bc": "TD3+BC", "td3_bc_init": "TD3 (BC init)", "td3_lfd": "TD3-LfD"}
+               "td3": "TD3", "td3_bc": "TD3+BC", "td3_bc_init": "TD3 (BC init)", "td3_lfd": "TD3-LfD",
+               "dac": "DAC", "opolo": "OPOLO", "sail": "SAIL"}
 DEFAULT_VARIANT = "default"
 NO_DEMOS = "none"
 """the demo set of a method that uses none (REDQ, TD3): it runs once per task and seed"""
