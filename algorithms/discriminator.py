@@ -158,6 +158,13 @@ def learned_reward(logits: torch.Tensor, reward_max: float) -> torch.Tensor:
     return F.softplus(logits).clamp(max=reward_max)
 
 
+def demo_buffer(obs_dim: int, act_dim: int, data: dict[str, np.ndarray]) -> ReplayBuffer:
+    """A replay buffer holding exactly ``data`` (demonstration transitions)."""
+    buffer = ReplayBuffer(obs_dim, act_dim, max(len(data["obs"]), 1))
+    buffer.extend(data)
+    return buffer
+
+
 class AdversarialImitation(ActorCritic):
     """Mixin over ``ActorCritic``: owns a ``Discriminator``, trains it every ``disc_every``
     learning steps (first at the first one, so no batch is ever labelled by an untrained D),
@@ -214,6 +221,7 @@ class AdversarialImitation(ActorCritic):
         return {**metrics, **super().update()}
 
     def train_discriminator(self) -> dict[str, float]:
+        """``disc_steps`` updates of D on b demonstrated and b replay inputs; the last one's metrics."""
         b = self.cfg.batch_size
         metrics: dict[str, float] = {}
         for _ in range(self.cfg.disc_steps):
@@ -270,10 +278,3 @@ class AdversarialImitation(ActorCritic):
         self.disc_optimizer.load_state_dict(state["disc_optimizer"])
         self.learning_steps = int(state["learning_steps"])
         self.disc_updates = int(state["disc_updates"])
-
-
-def demo_buffer(obs_dim: int, act_dim: int, data: dict[str, np.ndarray]) -> ReplayBuffer:
-    """A replay buffer holding exactly ``data`` (demonstration transitions)."""
-    buffer = ReplayBuffer(obs_dim, act_dim, max(len(data["obs"]), 1))
-    buffer.extend(data)
-    return buffer

@@ -98,8 +98,8 @@ class SAIL(AdversarialImitation, TD3):
 
     def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         demos = self.require_demos(demos)
-        if sum(demos.episode_lengths) > self.cfg.teacher_max_transitions:
-            raise ValueError(f"the demos hold more transitions than teacher_max_transitions "
+        if len(demos) > self.cfg.teacher_max_transitions:
+            raise ValueError(f"the demos' {len(demos)} transitions do not fit teacher_max_transitions "
                              f"({self.cfg.teacher_max_transitions})")
         self.teacher.add_demonstrations(demos)
         self.discriminator.set_obs_stats(*self.obs_stats(demos.obs))
