@@ -302,6 +302,7 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
         print(f"  FAILED {tid}: {error}", file=sys.stderr)
     if failed or unfinished:
         print(f"  continue with: harness sweep {name} --resume --storage {options.storage}", file=sys.stderr)
+    print(f"  report: harness report {sweep.name} --storage {options.storage}", file=sys.stderr)
     return SweepOutcome(sweep_dir, finished, failed, unfinished)
 
 

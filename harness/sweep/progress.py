@@ -43,6 +43,7 @@ class ProgressView(Callback):
         self.refresh = refresh
         self.started = time.time()
         self.last_print = 0.0
+        self.last_rows: list[str] = []
 
     # -------------------------------------------------------------- Tune's hooks
     def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
@@ -77,7 +78,8 @@ class ProgressView(Callback):
         self.print_table()
 
     def on_experiment_end(self, trials: list, **info: Any) -> None:
-        self.print_table(force=True)
+        if self.lines()[1:] != self.last_rows:  # the last trial's end already printed the final table
+            self.print_table(force=True)
 
     # -------------------------------------------------------------- the table
     def eta(self) -> float | None:
@@ -116,4 +118,6 @@ class ProgressView(Callback):
         if not force and now - self.last_print < self.refresh:
             return
         self.last_print = now
-        print("\n".join(self.lines()), file=sys.stderr, flush=True)
+        lines = self.lines()
+        self.last_rows = lines[1:]
+        print("\n".join(lines), file=sys.stderr, flush=True)

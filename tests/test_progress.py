@@ -1,0 +1,24 @@
+"""The sweep's progress view prints the final table once."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from harness.sweep.progress import ProgressView
+
+
+def fake_trial(trial_id: str) -> SimpleNamespace:
+    return SimpleNamespace(config={"trial": {"trial_id": trial_id}})
+
+
+def test_the_final_table_is_printed_once(capsys):
+    view = ProgressView("sweep t", {"a": (100, 0), "b": (100, 0)}, refresh=3600)
+    for tid in ("a", "b"):
+        view.on_trial_start(0, [], fake_trial(tid))
+        view.on_trial_result(0, [], fake_trial(tid), {"step": 50, "eval/return_mean": 1.0})
+    view.on_trial_complete(0, [], fake_trial("a"))
+    view.on_trial_complete(0, [], fake_trial("b"))
+    view.on_experiment_end([])
+    err = capsys.readouterr().err
+    assert err.count("sweep t · 2/2 done") == 1, err
+    assert err.count("sweep t ·") == 2  # after each trial's end, and no repeat at the experiment's end
