@@ -318,8 +318,16 @@ def tune_lambda(options: TuneOptions) -> int:
         return 1
     best = study.best_trial
     print(f"best: trial {best.number}, {best.value:.4f}: {_short(best.user_attrs['params'])}\n"
-          f"written to {path}: use it with `harness run --set lambda=tuned` or a sweep's `lambda: tuned`")
+          f"written to {path}: {how_to_use(path, tuning.task.env_id)}")
     return 0
+
+
+def how_to_use(path: Path, task: str) -> str:
+    """The exact option and sweep key that read a tuned file (``lambda=tuned`` finds only the
+    default location; any other ``--out`` is named by its path)."""
+    spec = "tuned" if Path(path).resolve() == tuned_file(task).resolve() else str(path)
+    return (f"use it with `harness run --task {task} --set lambda={spec}` "
+            f"or a sweep's `params: {{asilfd: {{lambda: {spec}}}}}`")
 
 
 # ---------------------------------------------------------------------- the command

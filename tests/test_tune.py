@@ -109,3 +109,18 @@ def test_study_killed_mid_trial_resumes_that_trial(tmp_path, demos_dir):
         if key in best["params"]:
             assert resolved[key] == max(1, round(best["params"][key] * 2))
     assert json.dumps(resolved)
+
+
+def test_the_printed_instruction_reads_the_file_where_it_was_written(tmp_path, monkeypatch):
+    from harness.tune import how_to_use, tuned_file
+
+    monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path / "default"))
+    content = yaml.safe_dump({"task": "Hopper-v5", "steps": 1000, "params": {"lambda0": 0.7}})
+    for path in (tuned_file("Hopper-v5"), tmp_path / "elsewhere" / "mine.yaml"):  # default and --out
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(content)
+        hint = how_to_use(path, "Hopper-v5")
+        spec = hint.split("--set lambda=")[1].split("`")[0]
+        assert resolve_lambda({"lambda": spec}, "Hopper-v5", 1000) == {"lambda0": 0.7}, hint
+        assert f"lambda: {spec}" in hint
+    assert "--set lambda=tuned`" in how_to_use(tuned_file("Hopper-v5"), "Hopper-v5")
