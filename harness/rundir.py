@@ -7,7 +7,8 @@ A run directory holds
     metrics.csv     one row per evaluation (columns: see ``Trainer.evaluate``)
     checkpoint.pt   the latest checkpoint, written atomically
     actor.pt        the final policy weights
-    status.json     {"status": "running" | "finished", "step": ...}
+    status.json     {"status": "running" | "finished" | "failed", "step": ...} (failed: with
+                    "error", the one-line reason)
 
 and, as a sweep's trial, ``trial.json``. A sweep directory holds ``sweep.json`` and one run
 directory per trial under ``trials/``. The trainer, the sweep and the reports all take these
@@ -24,6 +25,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from harness import validate
 from harness.files import atomic_write_bytes
 
 CONFIG_FILE = "config.yaml"
@@ -97,17 +99,29 @@ class MetricsLog:
             self._rewrite(self.header, self.read()[:rows])
 
 
-def write_status(run_dir: Path, status: str, step: int) -> None:
-    text = json.dumps({"status": status, "step": step})
+def write_status(run_dir: Path, status: str, step: int, error: str | None = None) -> None:
+    text = json.dumps({"status": status, "step": step, **({"error": error} if error else {})})
     atomic_write_bytes(Path(run_dir) / STATUS_FILE, text.encode())
 
 
+STATUSES = ("running", "finished", "failed")
+
+
 def read_status(run_dir: Path) -> dict[str, Any]:
+    """``status.json``, checked: a status the harness writes and a step count ≥ 0."""
     path = Path(run_dir) / STATUS_FILE
-    return json.loads(path.read_text()) if path.exists() else {"status": "new", "step": 0}
+    if not path.exists():
+        return {"status": "new", "step": 0}
+    try:
+        data = json.loads(path.read_text())
+    except (UnicodeDecodeError, ValueError) as e:
+        raise validate.CorruptFile(f"{path} is not valid JSON ({e})") from e
+    data = validate.mapping(data, str(path))
+    return {**data, "status": validate.choice(data.get("status"), f"{path}: status", STATUSES),
+            "step": validate.integer(data.get("step"), f"{path}: step")}
 
 
 def is_finished(run_dir: Path, steps: int) -> bool:
     """Whether the run finished a budget of at least ``steps``."""
     status = read_status(run_dir)
-    return status["status"] == "finished" and int(status["step"]) >= steps
+    return status["status"] == "finished" and status["step"] >= steps

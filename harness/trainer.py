@@ -13,6 +13,7 @@ resumed run is the uninterrupted run, metric for metric.
 from __future__ import annotations
 
 import math
+import pickle
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -25,12 +26,14 @@ from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
 from algorithms.precision import update_precision
+from harness import validate
 from harness.config import RunConfig, build, read_yaml, to_dict
 from harness.demos import ensure_demos
 from harness.device import resolve_device
 from harness.envs import make_env, run_episode
 from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_torch_save, atomic_write_bytes
+from harness.locks import DirectoryLock
 from harness.registry import get_algo
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
 from harness.tasks import get_task
@@ -123,6 +126,7 @@ class Trainer:
         self.pretrain_metrics: dict[str, float] = {}
         self.last_eval_return = math.nan
         self.demos: Demonstrations | None = None  # loaded on first need; only pretrain uses them
+        self.lock: DirectoryLock | None = None  # held from create / resume until train() ends
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -142,16 +146,23 @@ class Trainer:
         trainer = cls(run, params, run_dir, **kwargs)  # builds the algorithm: its errors come first too
         trainer.demos = demos
         run_dir.mkdir(parents=True, exist_ok=True)
+        trainer.lock = DirectoryLock(run_dir, "run directory").acquire()
+        if any(run_dir.iterdir()):  # another `harness run --out` got there first
+            raise HarnessError(f"run directory {run_dir} was filled by another process meanwhile; choose another --out")
         write_config(run_dir, run, params)
         return trainer
 
     @classmethod
     def resume(cls, run_dir: Path, steps: int | None = None, **kwargs) -> Trainer:
         """Reopen a run directory; ``steps`` extends (or restates) the run's budget."""
+        if not Path(run_dir).is_dir():
+            raise HarnessError(f"{run_dir} is not a run directory (no {CONFIG_FILE} in it)")
+        lock = DirectoryLock(run_dir, "run directory").acquire()  # one writer: rows never interleave
         run, params = read_run_config(run_dir)
         if steps is not None:
             run = replace(run, steps=steps)
         trainer = cls(run, params, Path(run_dir), **kwargs)
+        trainer.lock = lock
         checkpoint = Path(run_dir) / CHECKPOINT_FILE
         if checkpoint.exists():
             trainer.load_checkpoint(checkpoint)  # fails before anything is rewritten
@@ -165,6 +176,13 @@ class Trainer:
     def train(self) -> dict[str, Any]:
         """Pre-train (a new run), then the online loop: act, store, update every step; at an
         episode end, evaluate and checkpoint when they are due."""
+        try:
+            return self._train()
+        finally:
+            if self.lock is not None:
+                self.lock.release()
+
+    def _train(self) -> dict[str, Any]:
         write_status(self.run_dir, "running", self.step)
         if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
             self.pretrain()
@@ -275,10 +293,23 @@ class Trainer:
             "charts/sps": sps,
         }
         self.losses, self.train_returns = RunningMeans(), []
+        self.check_finite(row)
         self.metrics.append(row)
         if self.on_evaluation is not None:
             self.on_evaluation(row)
         return row
+
+    def check_finite(self, row: dict[str, Any]) -> None:
+        """A diverged run stops here: its metrics and last checkpoint stay those of the last good
+        evaluation, and ``status.json`` says failed, with the reason."""
+        bad = next((k for k, v in row.items() if k.startswith(("eval/", "losses/"))
+                    and isinstance(v, float) and not math.isfinite(v)), None)
+        if bad is None:
+            return
+        error = (f"run {self.run_dir} diverged: {bad} is {row[bad]} at step {self.step}; the last good "
+                 f"checkpoint is kept (status failed)")
+        write_status(self.run_dir, "failed", self.step, error)
+        raise HarnessError(error)
 
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self) -> Path:
@@ -310,22 +341,48 @@ class Trainer:
     def load_checkpoint(self, path: Path) -> None:
         try:
             state = torch.load(path, weights_only=True)  # never unpickles arbitrary objects
+        except pickle.UnpicklingError as e:  # torch's message advises weights_only=False: never
+            raise HarnessError(f"checkpoint {path} cannot be read: it is not a checkpoint of tensors and plain "
+                               "values (checkpoints are untrusted: nothing in them is unpickled)") from e
         except Exception as e:
             raise HarnessError(f"checkpoint {path} cannot be read: {first_line(e)}") from e
+        # Every value is checked before any is used, and the metrics are cut back only then: a
+        # resume that cannot proceed leaves the run directory as it was.
+        where = f"checkpoint {path}"
         try:
-            self.algo.load_state_dict(state["algo"])
-            loop = state["loop"]
-            self.step, self.episodes = int(loop["step"]), int(loop["episodes"])
-            self.evaluations, self.next_eval = int(loop["evaluations"]), int(loop["next_eval"])
-            self.clock.elapsed = float(loop["wall_time"])
-            self.losses = RunningMeans(loop["loss_sums"], loop["loss_counts"])
-            self.train_returns = list(loop["train_returns"])
-            self.pretrain_metrics = dict(loop["pretrain_metrics"])
-            self.last_eval_return = float(loop["last_eval_return"])
-            metric_rows = int(loop["metric_rows"])
+            loop = validate.mapping(state["loop"], f"{where}: loop")
+            step = validate.integer(loop["step"], f"{where}: step")
+            episodes = validate.integer(loop["episodes"], f"{where}: episodes", high=step)
+            evaluations = validate.integer(loop["evaluations"], f"{where}: evaluations")
+            next_eval = validate.integer(loop["next_eval"], f"{where}: next_eval", low=1)
+            wall_time = validate.number(loop["wall_time"], f"{where}: wall_time", low=0.0)
+            loss_sums = {k: validate.number(v, f"{where}: loss_sums[{k!r}]", allow_nan=True)
+                         for k, v in validate.mapping(loop["loss_sums"], f"{where}: loss_sums").items()}
+            loss_counts = {k: validate.integer(v, f"{where}: loss_counts[{k!r}]")
+                           for k, v in validate.mapping(loop["loss_counts"], f"{where}: loss_counts").items()}
+            train_returns = [validate.number(v, f"{where}: train_returns")
+                             for v in validate.sequence(loop["train_returns"], f"{where}: train_returns")]
+            pretrain_metrics = {k: validate.number(v, f"{where}: pretrain_metrics[{k!r}]", allow_nan=True)
+                                for k, v in validate.mapping(loop["pretrain_metrics"],
+                                                             f"{where}: pretrain_metrics").items()}
+            last_eval_return = validate.number(loop["last_eval_return"], f"{where}: last_eval_return",
+                                               allow_nan=True)
+            metric_rows = validate.integer(loop["metric_rows"], f"{where}: metric_rows", high=self.metrics.rows)
             env_rng = state["env_rng"]
-        except (KeyError, RuntimeError, ValueError, TypeError) as e:
-            raise HarnessError(f"checkpoint {path} does not fit this run's config: {first_line(e)}") from e
+            # on a scratch generator first: a bad state must fail before the algorithm is touched
+            type(self.env.unwrapped.np_random.bit_generator)().state = env_rng
+            self.algo.load_state_dict(state["algo"])
+        except validate.CorruptFile as e:
+            raise HarnessError(f"{e} (in {self.metrics.path.name}: {self.metrics.rows} rows); "
+                               "nothing was changed") from e
+        except (KeyError, IndexError, RuntimeError, ValueError, TypeError, AttributeError) as e:
+            raise HarnessError(f"{where} does not fit this run's config: {first_line(e)}; "
+                               "nothing was changed") from e
+        self.step, self.episodes, self.evaluations, self.next_eval = step, episodes, evaluations, next_eval
+        self.clock.elapsed = wall_time
+        self.losses = RunningMeans(loss_sums, loss_counts)
+        self.train_returns, self.pretrain_metrics = train_returns, pretrain_metrics
+        self.last_eval_return = last_eval_return
         self.metrics.truncate(metric_rows)
         # The next checkpoint comes at the same boundary as in an uninterrupted run.
         self.next_checkpoint = self.step + self.run.checkpoint_every

@@ -9,6 +9,7 @@ problem. A file already present with the right checksum is not downloaded again.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import http.client
 import urllib.error
@@ -22,6 +23,7 @@ from harness.demos.errors import FetchError
 from harness.demos.naming import file_glob
 from harness.demos.sources import DemoSource, resolve_base_url
 from harness.files import atomic_output
+from harness.locks import locked
 
 TIMEOUT_S = 30.0
 CHUNK = 1 << 16
@@ -88,7 +90,12 @@ def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = Non
     """One paper file into ``demos_dir/<folder>/<upstream name>``, unless already verified, or
     unless the folder holds another file for the task (an imported or generated set, which a
     second file would make ambiguous)."""
-    folder = Path(demos_dir) / source.folder
+    with locked(demos_dir, "demos store"):
+        return _fetch_source(source, Path(demos_dir), base_url)
+
+
+def _fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None) -> FetchResult:
+    folder = demos_dir / source.folder
     dest = folder / source.filename
     existed = dest.is_file()
     if existed and sha256_of(dest) == source.sha256:
@@ -99,7 +106,14 @@ def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = Non
         return FetchResult(source, others[0], "skipped")
     base = resolve_base_url(base_url)
     check_base_url(base)
-    download_verified(source.url(base), dest, source.sha256, source.size)
+    created = not folder.exists()
+    try:
+        download_verified(source.url(base), dest, source.sha256, source.size)
+    except BaseException:
+        if created:  # a failed fetch leaves no empty set folder behind
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
     return FetchResult(source, dest, "replaced" if existed else "downloaded")
 
 

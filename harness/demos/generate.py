@@ -32,8 +32,8 @@ from algorithms.base import Demonstrations
 from algorithms.networks import Actor
 from harness.config import RunConfig, build
 from harness.demos.errors import DemoError
-from harness.demos.naming import file_glob, resolve_demos_dir, set_dir
-from harness.demos.store import store_file
+from harness.demos.naming import FOLDERS, file_glob, resolve_demos_dir, set_dir
+from harness.demos.store import check_set_name, store_file
 from harness.envs import make_env, run_episode
 from harness.files import atomic_torch_save, atomic_write_bytes
 from harness.registry import get_algo
@@ -142,7 +142,10 @@ def generate_demos(
     ``names`` (expert, imperfect)."""
     log = log or (lambda message: print(message, file=sys.stderr))
     demos_dir = resolve_demos_dir(demos_dir)
-    if not replace:  # fail now, not after hours of training
+    for name in names:  # fail now, not after hours of training
+        if name not in FOLDERS:
+            check_set_name(name)
+    if not replace:
         for name in names:
             existing = sorted(set_dir(demos_dir, name).glob(file_glob(task.family)))
             if existing:

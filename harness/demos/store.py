@@ -35,6 +35,7 @@ from harness.demos.naming import (
 )
 from harness.demos.sources import KNOWN_SHA256, paper_source, resolve_base_url
 from harness.files import atomic_write_bytes
+from harness.locks import locked
 from harness.tasks import FAMILIES, TASKS, TaskSpec
 
 
@@ -86,7 +87,7 @@ def ensure_demos(spec: str, task: TaskSpec, demos_dir: Path | str | None = None,
 
 
 # ---------------------------------------------------------------------- import
-def _check_name(name: str) -> None:
+def check_set_name(name: str) -> None:
     if not is_set_name(name):
         raise DemoError(f"demo set name {name!r} must be a plain word (letters, digits, _ . -), "
                         "not mixed, none or a folder name of the paper's sets")
@@ -96,8 +97,14 @@ def store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | Non
                metadata: dict[str, Any] | None, replace: bool) -> Path:
     """Put a set's file for ``task`` into ``demos_dir/<set folder>/``: ``data_from``'s bytes as
     they are (paper layout), or ``demos`` written in the canonical format with ``metadata``."""
+    with locked(demos_dir, "demos store"):  # one writer: two imports never race on a set's file
+        return _store_file(demos_dir, name, task, data_from, demos, metadata, replace)
+
+
+def _store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | None, demos: Demonstrations,
+                metadata: dict[str, Any] | None, replace: bool) -> Path:
     if name not in FOLDERS:
-        _check_name(name)
+        check_set_name(name)
     folder = set_dir(demos_dir, name)
     known = KNOWN_SHA256.get(sha256_of(data_from)) if data_from is not None else None
     dest = folder / (known.filename if known else

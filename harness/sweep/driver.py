@@ -39,10 +39,12 @@ from ray import tune
 from harness.demos import ensure_demos
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
+from harness.locks import locked
 from harness.rundir import SWEEP_FILE, is_finished, read_status, trial_dir
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, select
 from harness.sweep.progress import ProgressView
+from harness.sweep.state import read_state
 from harness.sweep.tracking import end_sweep_run, start_sweep_run, ui_command
 from harness.sweep.worker import run_trial, tune_trial_id
 from harness.tasks import get_task
@@ -143,21 +145,14 @@ def _now() -> str:
 
 
 # ---------------------------------------------------------------------- the launch
-def plan(name: str, options: SweepOptions) -> tuple[Any, Path, dict[str, Any], list[Trial]]:
-    """The sweep, its directory, its (new or stored) ``sweep.json`` state and the selected trials."""
-    sweep = load_sweep(name)
-    sweep_dir = storage_root(options.storage) / sweep.name
+def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, Any], list[Trial]]:
+    """The sweep's (new or stored) ``sweep.json`` state and the selected trials."""
     state_path = sweep_dir / SWEEP_FILE
     state: dict[str, Any] = {}
     if options.resume:
         if not state_path.exists():
             raise SweepError(f"nothing to resume: {state_path} does not exist (start the sweep without --resume)")
-        try:
-            state = json.loads(state_path.read_text())
-        except (OSError, ValueError) as e:
-            raise SweepError(f"cannot resume from {state_path}: it is not readable JSON ({e})") from e
-        if not isinstance(state, dict) or not {"budget", "trials"} <= set(state):
-            raise SweepError(f"cannot resume from {state_path}: it is not a sweep state (no budget / trials)")
+        state = read_state(state_path)
         if options.budget and options.budget != state["budget"]:
             raise SweepError(f"{sweep_dir} ran with --budget {state['budget']}; resume it with that budget "
                              f"or start a new sweep in another --storage")
@@ -189,7 +184,7 @@ def plan(name: str, options: SweepOptions) -> tuple[Any, Path, dict[str, Any], l
         demos_dir=demos_dir, only={k: sorted(v) for k, v in only.items()},
         resources={"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu},
     )
-    return sweep, sweep_dir, state, trials
+    return state, trials
 
 
 def _write_state(sweep_dir: Path, state: dict[str, Any]) -> None:
@@ -232,9 +227,18 @@ def start_ray(options: SweepOptions, trial_cpus: int) -> bool:
 
 
 def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
-    sweep, sweep_dir, state, trials = plan(name, options)
+    sweep = load_sweep(name)
+    sweep_dir = storage_root(options.storage) / sweep.name
+    with locked(sweep_dir, "sweep directory"):  # one driver per sweep directory
+        return _run_sweep(name, sweep, sweep_dir, options)
+
+
+def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) -> SweepOutcome:
+    state, trials = plan(sweep, sweep_dir, options)
     finished_before = [t for t in trials if is_finished(trial_dir(sweep_dir, t.trial_id), t.run.steps)]
     pending = [t for t in trials if t not in finished_before]
+    if pending:  # before anything is written: a sweep refused for missing demos leaves nothing behind
+        prepare_demos(pending, options)
     print(f"sweep {sweep.name}: {len(trials)} trials, budget {state['budget']}", file=sys.stderr)
     if state["reduced"]:
         print(f"  REDUCED BUDGET, not the paper's: {state['budget_summary']}", file=sys.stderr)
@@ -252,7 +256,6 @@ def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
     if not pending:
         print(f"sweep {sweep.name}: all {len(trials)} trials are finished", file=sys.stderr)
         return SweepOutcome(sweep_dir, [t.trial_id for t in trials], {}, [])
-    prepare_demos(pending, options)
 
     tracking = None
     if options.tracking:

@@ -1,0 +1,87 @@
+"""Exclusive advisory locks on the directories the harness writes: a run directory, a sweep
+directory, a demos store.
+
+The lock is ``flock`` on the directory itself, so it adds no file to the tree and the operating
+system releases it when the holder exits, however it dies (SIGKILL included): no stale lock is
+ever left to clean up. A second writer is refused at once with the holder's pid, which Linux
+lists in ``/proc/locks`` (elsewhere the message says "another process").
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+
+class LockedError(HarnessError):
+    """A directory another process is writing."""
+
+
+def lock_holder(fd: int) -> int | None:
+    """The pid holding a flock on the file ``fd`` refers to, from ``/proc/locks`` (Linux)."""
+    st = os.fstat(fd)
+    inode = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    try:
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        # "1: FLOCK  ADVISORY  WRITE 12345 00:2a:67890 0 EOF"
+        parts = line.split()
+        if len(parts) >= 6 and parts[1] == "FLOCK" and parts[5] == inode and parts[4].isdigit():
+            return int(parts[4])
+    return None
+
+
+class DirectoryLock:
+    """An exclusive lock on ``directory`` (which must exist) while this object holds it."""
+
+    def __init__(self, directory: Path | str, what: str):
+        self.directory, self.what = Path(directory), what
+        self._fd: int | None = None
+
+    def acquire(self) -> DirectoryLock:
+        fd = os.open(self.directory, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = lock_holder(fd)
+            os.close(fd)
+            by = f"process {holder}" if holder is not None else "another process"
+            raise LockedError(f"{self.what} {self.directory} is in use by {by}; wait for it to end "
+                              "(or stop it) before writing there") from None
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor drops the flock
+            self._fd = None
+
+    def __del__(self) -> None:
+        self.release()
+
+
+@contextlib.contextmanager
+def locked(directory: Path | str, what: str) -> Iterator[None]:
+    """Hold ``directory``'s lock for the block; a directory that does not exist yet is created
+    for it and removed again if the block fails leaving it empty."""
+    directory = Path(directory)
+    created = not directory.exists()
+    directory.mkdir(parents=True, exist_ok=True)
+    lock = DirectoryLock(directory, what)
+    try:
+        lock.acquire()
+        yield
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                directory.rmdir()  # only if still empty
+        raise
+    finally:
+        lock.release()
