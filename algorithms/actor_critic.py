@@ -88,6 +88,15 @@ class ActorCriticConfig:
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
         for name in ("actor_lr", "critic_lr"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
+        if not 0 < self.tau <= 1:
+            raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+        if not self.hidden or min(self.hidden) < 1:
+            raise ValueError(f"hidden must list layer sizes of at least 1, got {self.hidden}")
+        for name in ("actor_lr", "critic_lr"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not (0.0 <= self.gamma <= 1.0 and 0.0 < self.tau <= 1.0):

@@ -11,6 +11,7 @@ YAML is read with ``yaml.safe_load`` only: configs are untrusted and never const
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import types
 import typing
@@ -25,6 +26,8 @@ from harness.errors import ConfigError, suggest
 from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
 DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:\d+)?")
+SEED_MAX = 2**32 - 1
+INT_MAX = 2**63 - 1  # torch's and numpy's int64
 DEVICE_HELP = "auto (cuda when available, else cpu), cpu, cuda or cuda:N"
 
 
@@ -65,6 +68,8 @@ class RunConfig:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"precision {self.precision!r} is not one of {', '.join(PRECISIONS)}")
+        if not 0 <= self.seed <= SEED_MAX:
+            raise ConfigError(f"seed must be in [0, {SEED_MAX}] (numpy's seed range), got {self.seed}")
         if not DEVICE_PATTERN.fullmatch(self.device):
             raise ConfigError(f"device {self.device!r} is not one of {DEVICE_HELP}")
 
@@ -83,12 +88,16 @@ def _coerce(value: Any, annotation: Any, key: str) -> Any:
         if isinstance(value, bool):
             return value
     elif annotation is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
         if isinstance(value, float) and value.is_integer():
-            return int(value)
+            value = int(value)
+        if isinstance(value, int) and not isinstance(value, bool):
+            if abs(value) > INT_MAX:
+                raise ConfigError(f"config key {key!r}: {value} is beyond a 64-bit integer")
+            return value
     elif annotation is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):  # NaN passes every range check: refused for every field
+                raise ConfigError(f"config key {key!r}: {value} is not a finite number")
             return float(value)
     elif annotation is str:
         if isinstance(value, str):

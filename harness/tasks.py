@@ -36,6 +36,8 @@ class TaskSpec:
     """Table 1's "basic reward" threshold"""
     demo_obs_dim: int
     """observation columns in the paper's demo files, before the trailing time feature"""
+    act_limit: float = 1.0
+    """actions lie in [-act_limit, act_limit] in every dimension (all four tasks: 1)"""
     max_episode_steps: int = 1000
     """the time limit"""
     make_kwargs: dict[str, Any] = field(default_factory=dict)

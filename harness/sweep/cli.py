@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.sweep.errors import SweepError
 from harness.sweep.grid import parse_only
 from harness.sweep.schema import available_sweeps
 
@@ -33,6 +34,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.steps is not None and args.steps < 1:  # 0 would fall back to the budget's steps
+        raise SweepError(f"--steps must be at least 1, got {args.steps}")
+    for name in ("max_concurrent", "max_failures"):
+        value = getattr(args, name)
+        if value is not None and value < (1 if name == "max_concurrent" else 0):
+            raise SweepError(f"--{name.replace('_', '-')} cannot be {value}")
+    if not args.refresh > 0 or args.refresh == float("inf"):
+        raise SweepError(f"--refresh must be a positive number of seconds, got {args.refresh}")
     from harness.sweep.driver import SweepOptions, run_sweep  # Ray and torch: only when a sweep runs
 
     options = SweepOptions(

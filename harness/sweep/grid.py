@@ -51,6 +51,14 @@ class Trial:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Trial:
+        """A trial stored in ``sweep.json``: malformed entries fail as ``SweepError``."""
+        try:
+            return cls._from_dict(d)
+        except (KeyError, TypeError, ValueError) as e:
+            raise SweepError(f"sweep.json: trial entry {str(d)[:80]!r} is malformed ({e!r})") from e
+
+    @classmethod
+    def _from_dict(cls, d: dict[str, Any]) -> Trial:
         return cls(d["trial_id"], d["algo"], d["task"], d["demos"], int(d["seed"]), d["variant"],
                    dict(d["overrides"]), build(RunConfig, d["run"], where=f"trial {d['trial_id']}"))
 
@@ -131,14 +139,20 @@ def parse_only(texts: list[str]) -> dict[str, set[str]]:
     keys = ("algo", "task", "demos", "seed", "variant", "trial")
     out: dict[str, set[str]] = {}
     for text in texts:
-        for pair in filter(None, (p.strip() for p in text.split(","))):
+        pairs = [p.strip() for p in text.split(",") if p.strip()]
+        if not pairs:  # `--only ,,,` would otherwise select the whole grid
+            raise SweepError(f"--only {text!r} names no key=value (keys: {', '.join(keys)})")
+        for pair in pairs:
             key, sep, value = pair.partition("=")
             key = key.strip()
             if not sep or not value:
                 raise SweepError(f"--only {pair!r} is not of the form key=value (keys: {', '.join(keys)})")
             if key not in keys:
                 raise SweepError(f"--only: unknown key {key!r}.{suggest(key, list(keys))}")
-            out.setdefault(key, set()).update(v.strip() for v in value.split("|"))
+            values = {v.strip() for v in value.split("|")}
+            if "" in values:
+                raise SweepError(f"--only {pair!r} has an empty value")
+            out.setdefault(key, set()).update(values)
     return out
 
 

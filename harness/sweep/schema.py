@@ -193,8 +193,8 @@ def read_sweep_file(name_or_path: str | Path) -> Sweep:
         if required not in data:
             raise r.fail(required, "missing (the sweep needs algorithms and tasks)")
     name = r.string(data.get("name", path.stem), "name")
-    if not SAFE_NAME.fullmatch(name):
-        raise r.fail("name", f"{name!r} must be a plain word (letters, digits, _ . = , + -)")
+    if not SAFE_NAME.fullmatch(name) or name.startswith("."):  # `..` would write outside --storage
+        raise r.fail("name", f"{name!r} must be a plain word (letters, digits, _ . = , + -, not starting with .)")
     algorithms = r.strings(data["algorithms"], "algorithms")
     for algo in algorithms:
         if algo not in ALGORITHMS:
