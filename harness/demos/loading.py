@@ -10,6 +10,7 @@ unpickles: demonstration files are untrusted.
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 
@@ -24,7 +25,12 @@ from harness.demos.paper_format import load_paper_file
 from harness.tasks import TaskSpec
 
 MAX_FILE_BYTES = 2 * 1024**3
+MAX_ARRAY_BYTES = 2 * 1024**3
+"""the most memory a demo file's arrays may take once decompressed (a million Ant transitions in
+float64 take 1.8 GB)"""
 MINARI_PREFIX = "minari:"
+ACTION_TOLERANCE = 1e-5
+"""how far a demonstrated action may lie beyond the bounds (the paper's files: 1.0000001)"""
 
 
 def find_demo_file(demos_dir: Path, task: TaskSpec, quality: str) -> Path:
@@ -57,7 +63,7 @@ def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demo
             [expert.select([0, 1]), imperfect.select([0, 1])], source=f"mixed:{task.env_id}"
         )
     if spec.startswith(MINARI_PREFIX):
-        return load_minari_demos(spec[len(MINARI_PREFIX):], task)
+        return check_actions(load_minari_demos(spec[len(MINARI_PREFIX):], task), task, f"Minari dataset {spec}")
     path = Path(spec)
     if path.suffix != ".npz" and is_set_name(spec) and set_dir(demos_dir, spec).is_dir():
         return load_demo_file(find_demo_file(demos_dir, task, spec), task)
@@ -81,6 +87,7 @@ def read_arrays(path: Path) -> dict[str, np.ndarray]:
         if starts_like_zip:  # the zip directory sits at the end: a cut-off download loses it
             raise DemoError(f"demo file {path} is truncated or corrupt (its zip directory is missing)")
         raise DemoError(f"demo file {path} is not an .npz archive (not a zip file)")
+    check_sizes(path)
     arrays: dict[str, np.ndarray] = {}
     try:
         with np.load(path, allow_pickle=False) as archive:
@@ -101,10 +108,48 @@ def read_arrays(path: Path) -> dict[str, np.ndarray]:
     return arrays
 
 
+def check_sizes(path: Path) -> None:
+    """Refuse, before anything is decompressed, an archive whose arrays would need more than
+    ``MAX_ARRAY_BYTES`` of memory: by the sizes its zip directory declares, and by the shape and
+    dtype each ``.npy`` header declares (numpy allocates that much before reading the data)."""
+    total = 0
+    try:
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                total += info.file_size
+                if total > MAX_ARRAY_BYTES:
+                    raise DemoError(f"demo file {path} decompresses to more than {MAX_ARRAY_BYTES} bytes; refused")
+                if not info.filename.endswith(".npy"):
+                    continue
+                with archive.open(info) as f:
+                    version = np.lib.format.read_magic(f)
+                    read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                                   else np.lib.format.read_array_header_2_0)
+                    shape, _, dtype = read_header(f)
+                declared = math.prod(shape) * dtype.itemsize
+                if declared > info.file_size:
+                    raise DemoError(f"demo file {path}: array {info.filename[:-4]!r} claims shape {shape} of "
+                                    f"{dtype} ({declared} bytes) but holds {info.file_size} bytes; refused")
+    except DemoError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise DemoError(f"demo file {path} is truncated or corrupt: {e}") from e
+
+
 def load_demo_file(path: Path | str, task: TaskSpec) -> Demonstrations:
     """One file, in the paper's layout or the canonical format, as ``task``'s transitions."""
     path = Path(path)
     arrays = read_arrays(path)
     if is_canonical(arrays):  # the harness's own format (docs/demos.md)
-        return load_canonical(path, arrays, task)
-    return load_paper_file(path, arrays, task)
+        return check_actions(load_canonical(path, arrays, task), task, f"demo file {path}")
+    return check_actions(load_paper_file(path, arrays, task), task, f"demo file {path}")
+
+
+def check_actions(demos: Demonstrations, task: TaskSpec, where: str) -> Demonstrations:
+    """Refuse actions the task's policy cannot take: a policy would be trained towards them."""
+    largest = float(np.abs(demos.actions).max())
+    excess = largest - task.act_limit
+    if not excess <= ACTION_TOLERANCE:  # NaN too
+        raise DemoError(f"{where}: actions reach {largest:.6g}, beyond {task.env_id}'s action bounds "
+                        f"±{task.act_limit:g} by {excess:.3g}")
+    return demos
