@@ -143,8 +143,22 @@ def main(argv: list[str] | None = None) -> int:
             return handlers[args.command](args)
         return importlib.import_module(COMMANDS[args.command][0]).main(args)
     except HarnessError as e:
-        print(f"harness: error: {e}", file=sys.stderr)
+        print(f"harness: error: {one_line(str(e))}", file=sys.stderr)
         return 2
+    except OSError as e:  # a read-only or full disk, a path that is a file, a size limit
+        print(f"harness: error: {os_error(e)}", file=sys.stderr)
+        return 2
+
+
+def one_line(text: str) -> str:
+    return " ".join(text.split()) or "error"
+
+
+def os_error(e: OSError) -> str:
+    """``PATH: strerror`` of an OS error (both paths of a failed rename)."""
+    paths = [str(p) for p in (e.filename, e.filename2) if p is not None]
+    reason = e.strerror or type(e).__name__
+    return one_line(f"{' -> '.join(paths)}: {reason}" if paths else f"{reason} ({e})")
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.schedules import SCHEDULES
+from harness import validate
 from harness.config import RunConfig, parse_overrides, read_yaml
 from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_write_bytes
@@ -92,7 +93,8 @@ def resolve_lambda(overrides: dict[str, Any], task: str, steps: int) -> dict[str
     resolved = dict(params)
     for key in TIME_KEYS:
         if key in resolved:
-            resolved[key] = max(1, round(int(resolved[key]) * steps / tuned_steps))
+            steps_of = validate.integer(resolved[key], f"lambda: {path}: {key}", low=1)
+            resolved[key] = max(1, round(steps_of * steps / tuned_steps))
     return {**resolved, **rest}
 
 
@@ -198,13 +200,17 @@ class Tuning:
         self.dir.mkdir(parents=True, exist_ok=True)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         # Our own handle on the storage: its public methods map trial numbers to trial ids.
-        self.storage = optuna.storages.RDBStorage(self.storage_url)
-        study = optuna.create_study(
-            study_name=STUDY_NAME, storage=self.storage, direction="maximize", load_if_exists=True,
-            sampler=optuna.samplers.TPESampler(seed=self.run.seed),
-            pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=1),
-        )
-        stored = study.user_attrs.get("settings")
+        try:
+            self.storage = optuna.storages.RDBStorage(self.storage_url)
+            study = optuna.create_study(
+                study_name=STUDY_NAME, storage=self.storage, direction="maximize", load_if_exists=True,
+                sampler=optuna.samplers.TPESampler(seed=self.run.seed),
+                pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=1),
+            )
+            stored = study.user_attrs.get("settings")
+        except Exception as e:  # noqa: BLE001 - SQLAlchemy's and Optuna's errors of a damaged file
+            reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
+            raise HarnessError(f"{self.dir / STUDY_DB} is not a readable Optuna study ({reason})") from e
         if stored is None:
             study.set_user_attr("settings", self.settings)
         elif stored != self.settings:

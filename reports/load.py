@@ -39,8 +39,10 @@ NO_DEMOS = "none"
 # Trial status in the report. A trial is finished when its status.json says so at its budget;
 # failed when sweep.json records an error for it; unfinished when it started and has not
 # finished (running now, or interrupted); not started when its directory holds no status;
-# missing when sweep.json lists it and it has no directory.
+# missing when sweep.json lists it and it has no directory; bad when its metrics cannot be used.
 FINISHED, FAILED, UNFINISHED, NOT_STARTED, MISSING = "finished", "failed", "unfinished", "not started", "missing"
+BAD = "bad"
+"""a trial whose metrics hold a malformed row or a non-finite return: listed, left out"""
 
 RETURN = "eval/return_mean"
 
@@ -196,7 +198,12 @@ def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any]
         except (OSError, pd.errors.ParserError, UnicodeDecodeError) as e:
             errors.append(f"{METRICS_FILE} unreadable ({e})")
     if not metrics.empty and {"step", RETURN} <= set(metrics.columns):
-        metrics = metrics.apply(pd.to_numeric, errors="coerce").dropna(subset=["step", RETURN])
+        metrics = metrics.apply(pd.to_numeric, errors="coerce")
+        problem = _bad_metrics(metrics)
+        if problem:  # the trial is reported as bad and left out, never half-read
+            errors.append(f"{METRICS_FILE}: {problem}")
+            row["status"] = BAD
+            metrics = pd.DataFrame()
     else:
         metrics = pd.DataFrame()
     if errors:
@@ -204,6 +211,20 @@ def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any]
         if row["status"] in (UNFINISHED, NOT_STARTED) and any("unreadable" in e for e in errors):
             row["status"] = "unreadable"
     return row, metrics
+
+
+def _bad_metrics(metrics: pd.DataFrame) -> str | None:
+    """Why a trial's metrics cannot be used: a step that is not a whole number ≥ 0 (a malformed
+    row), or a return that is not finite."""
+    step, ret = metrics["step"], metrics[RETURN]
+    bad_step = ~(step.notna() & (step >= 0) & (step == step.round()))
+    if bad_step.any():
+        return f"row {int(bad_step.to_numpy().argmax()) + 1} has no valid step"
+    bad_return = ~ret.map(lambda v: math.isfinite(v))
+    if bad_return.any():
+        i = int(bad_return.to_numpy().argmax())
+        return f"{RETURN} is {ret.iloc[i]} at step {int(step.iloc[i])}"
+    return None
 
 
 def load_sweep(path: str | Path) -> SweepResults:

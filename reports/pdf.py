@@ -20,6 +20,7 @@ from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
 from harness.errors import HarnessError
+from harness.files import atomic_output, atomic_write_bytes
 from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_SEEDS, PAPER_STEPS
 from reports import figures, stats
 from reports.load import (
@@ -230,8 +231,8 @@ def _write_table(report: Report, frame: pd.DataFrame, name: str, markdown: str |
     for column in plain.columns:
         if plain[column].map(lambda v: isinstance(v, (dict, list))).any():
             plain[column] = plain[column].map(json.dumps)
-    plain.to_csv(csv, index=False)
-    md.write_text(markdown if markdown is not None else markdown_table(plain))
+    atomic_write_bytes(csv, plain.to_csv(index=False).encode())
+    atomic_write_bytes(md, (markdown if markdown is not None else markdown_table(plain)).encode())
     report.files += [csv, md]
 
 
@@ -241,7 +242,8 @@ def _write_figure(report: Report, pdf: PdfPages, fig: Figure, name: str | None, 
     if name:
         for ext in ("png", "svg"):
             path = report.folder / f"{name}.{ext}"
-            fig.savefig(path, dpi=150)
+            with atomic_output(path) as f:
+                fig.savefig(f, dpi=150, format=ext)
             report.files.append(path)
 
 
@@ -287,7 +289,9 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     ]
     if results.budget < PAPER_STEPS:
         stats_notes.append(f"REDUCED BUDGET: {results.budget:,} steps per trial (paper: {PAPER_STEPS:,}).")
-    with PdfPages(out, metadata={"Title": f"A-SILfD report: {results.name}", "Creator": "harness report"}) as pdf:
+    # written beside and renamed into place: a failure never leaves a partial PDF
+    with atomic_output(out) as file, PdfPages(file, metadata={"Title": f"A-SILfD report: {results.name}",
+                                                               "Creator": "harness report"}) as pdf:
         _write_figure(report, pdf, metadata_page(results), None, "metadata")
         _write_figure(report, pdf, figures.figure4(results, colors, notes), "figure4_learning_curves", "figure 4")
         _write_figure(report, pdf, table_page(table), None, "table 1")
