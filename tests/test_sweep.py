@@ -104,7 +104,7 @@ def ray_session():
     """One local Ray for the module: it takes seconds to start."""
     import ray
 
-    ray.init(num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024**2,
+    ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024**2,
              logging_level="WARNING", log_to_driver=False)
     yield
     ray.shutdown()

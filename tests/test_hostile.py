@@ -1,0 +1,355 @@
+"""Hostile inputs and faults through the CLI (issue 10): each ends with exit 2, one line on stderr
+naming the input, and every directory involved byte for byte as it was."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import json
+import os
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from harness.cli import main
+from harness.demos.canonical import save_canonical
+from harness.demos.loading import load_demos
+from harness.tasks import get_task
+
+HOPPER = get_task("Hopper-v5")
+TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=16",
+        "--set", "start_steps=50"]
+
+
+def tree_hash(root: Path) -> str:
+    """Every file's path and bytes under ``root`` (and every directory's path)."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*")):
+        digest.update(str(path.relative_to(root)).encode() + b"\0")
+        if path.is_file():
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def refused(capsys, argv: list[str], dirs: list[Path], *needles: str) -> str:
+    """Run the CLI; assert exit 2, one error line holding ``needles``, ``dirs`` unchanged."""
+    before = [tree_hash(d) if d.exists() else None for d in dirs]
+    code = main(argv)
+    out, err = capsys.readouterr()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, (code, out, err)
+    assert len(lines) == 1 and lines[0].startswith("harness: error:"), lines
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    assert [tree_hash(d) if d.exists() else None for d in dirs] == before, "a directory changed"
+    return lines[0]
+
+
+def run_args(demos_dir: Path, out: Path, *extra: str) -> list[str]:
+    return ["run", "--demos-dir", str(demos_dir), "--steps", "120", "--eval-every", "60",
+            "--eval-episodes", "1", "--checkpoint-every", "60", "--threads", "1", "--out", str(out),
+            "--no-progress", *TINY, *extra]
+
+
+@pytest.fixture
+def finished_run(tmp_path, demos_dir, capsys) -> Path:
+    out = tmp_path / "run"
+    assert main(run_args(demos_dir, out)) == 0
+    capsys.readouterr()
+    return out
+
+
+@pytest.fixture
+def holder():
+    """A separate process holding a directory's lock: ``holder(path)`` → its pid."""
+    procs = []
+
+    def hold(path: Path) -> int:
+        code = ("import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDONLY); "
+                "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(120)")
+        proc = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE, text=True)
+        procs.append(proc)
+        assert proc.stdout.readline().strip() == "held"
+        return proc.pid
+
+    yield hold
+    for proc in procs:
+        proc.kill()
+        proc.wait()
+
+
+# ---------------------------------------------------------------------- lost or corrupted data
+def test_second_writer_of_a_run_directory_is_refused_naming_the_holder(capsys, finished_run, holder):
+    pid = holder(finished_run)
+    refused(capsys, ["run", "--resume", str(finished_run), "--steps", "240", "--no-progress"], [finished_run],
+            str(finished_run), f"in use by process {pid}")
+
+
+def test_lock_is_released_when_its_holder_dies(capsys, finished_run, holder):
+    pid = holder(finished_run)
+    os.kill(pid, 9)
+    for _ in range(100):  # the OS drops the flock once the process is gone
+        if subprocess.run(["kill", "-0", str(pid)], capture_output=True).returncode:
+            break
+        time.sleep(0.05)
+    time.sleep(0.2)
+    assert main(["run", "--resume", str(finished_run), "--steps", "180", "--no-progress"]) == 0
+
+
+def test_second_writer_of_a_demos_store_is_refused(capsys, tmp_path, demos_dir, holder):
+    store = tmp_path / "store"
+    store.mkdir()
+    pid = holder(store)
+    file = next((demos_dir / "opolo_expert").glob("*Hopper*.npz"))
+    refused(capsys, ["demos", "import", str(file), "--task", "Hopper-v5", "--quality", "expert",
+                     "--demos-dir", str(store)], [store], str(store), f"in use by process {pid}")
+
+
+def test_second_driver_of_a_sweep_directory_is_refused(capsys, tmp_path, demos_dir, holder):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "s", "algorithms": ["td3"], "tasks": ["Hopper-v5"],
+                                     "demos": ["none"], "seeds": [1], "budget": "smoke"}))
+    (tmp_path / "results" / "s").mkdir(parents=True)
+    pid = holder(tmp_path / "results" / "s")
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--no-tracking"],
+            [tmp_path / "results"], "sweep directory", f"in use by process {pid}")
+
+
+def _edit_checkpoint(run_dir: Path, edit) -> None:
+    path = run_dir / "checkpoint.pt"
+    state = torch.load(path, weights_only=True)
+    edit(state)
+    torch.save(state, path)
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda s: s["loop"].update(metric_rows=-1), "metric_rows must be in [0,"),
+    (lambda s: s["loop"].update(metric_rows=10**6), "metric_rows must be in [0,"),
+    (lambda s: s["loop"].update(step="12"), "step must be an integer"),
+    (lambda s: s["loop"].update(wall_time=float("nan")), "wall_time is NaN"),
+    (lambda s: s["loop"].update(train_returns=[1.0, float("inf")]), "train_returns must be finite"),
+    (lambda s: s.update(env_rng={"bit_generator": "nonsense"}), "does not fit this run's config"),
+    (lambda s: s["loop"].pop("episodes"), "does not fit this run's config"),
+])
+def test_malformed_checkpoint_changes_nothing(capsys, finished_run, edit, needle):
+    _edit_checkpoint(finished_run, edit)
+    refused(capsys, ["run", "--resume", str(finished_run), "--steps", "240", "--no-progress"], [finished_run],
+            str(finished_run / "checkpoint.pt"), needle, "nothing was changed")
+
+
+def test_checkpoint_with_a_pickled_object_never_suggests_weights_only_false(capsys, finished_run):
+    torch.save({"loop": object()}, finished_run / "checkpoint.pt")
+    line = refused(capsys, ["run", "--resume", str(finished_run), "--no-progress"], [finished_run],
+                   "cannot be read")
+    assert "weights_only" not in line
+
+
+def test_sweep_resume_checks_sweep_json(capsys, tmp_path):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "s", "algorithms": ["td3"], "tasks": ["Hopper-v5"],
+                                     "demos": ["none"], "seeds": [1], "budget": "smoke"}))
+    state = tmp_path / "results" / "s" / "sweep.json"
+    state.parent.mkdir(parents=True)
+    state.write_text(json.dumps({"budget": "smoke", "trials": [], "steps_override": -5}))
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--resume", "--no-tracking"],
+            [tmp_path / "results"], "sweep.json", "steps_override must be at least 1")
+
+
+# ---------------------------------------------------------------------- accepted and wrong
+def _far_actions_file(tmp_path: Path, demos_dir: Path, scale: float) -> Path:
+    demos = load_demos("expert", HOPPER, demos_dir)
+    far = dataclasses.replace(demos, actions=demos.actions * scale)
+    return save_canonical(tmp_path / "far.npz", far, HOPPER, {"quality": "expert"})
+
+
+def test_demo_actions_beyond_the_bounds_are_refused_by_run_and_import(capsys, tmp_path, demos_dir):
+    file = _far_actions_file(tmp_path, demos_dir, 3.0)
+    store = tmp_path / "store"
+    store.mkdir()
+    refused(capsys, ["demos", "import", str(file), "--task", "Hopper-v5", "--quality", "expert",
+                     "--demos-dir", str(store)], [store, tmp_path], str(file), "beyond Hopper-v5's action bounds ±1 by")
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(file)), [tmp_path], str(file), "by ")
+
+
+def test_the_paper_files_stay_within_the_tolerance(demos_dir):
+    for task in ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"):
+        for quality in ("expert", "imperfect"):
+            load_demos(quality, get_task(task), demos_dir)  # raises if they did not
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--set", "lambda0=.nan"], "'lambda0': nan is not a finite number"),
+    (["--set", "actor_lr=.inf"], "'actor_lr': inf is not a finite number"),
+    (["--set", "exploration_noise=-.inf"], "'exploration_noise': -inf is not a finite number"),
+    (["--set", "lambda0=-0.5"], "lambda0 must be 0 or more"),
+    (["--set", "critic_lr=0"], "critic_lr must be positive"),
+    (["--set", "gamma=1.5"], "gamma must be in [0, 1]"),
+    (["--set", "tau=0"], "tau must be in (0, 1]"),
+    (["--set", "hidden=[0]"], "hidden must list layer sizes of at least 1"),
+    (["--set", "buffer_capacity=1e300"], "'buffer_capacity'"),
+    (["--seed", "-1"], "seed must be in [0, 4294967295]"),
+    (["--seed", str(2**40)], "seed must be in [0, 4294967295]"),
+])
+def test_bad_parameter_values_are_refused_before_anything_is_written(capsys, tmp_path, demos_dir, extra, needle):
+    refused(capsys, run_args(demos_dir, tmp_path / "r", *extra), [tmp_path], needle)
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_diverging_run_stops_keeps_its_checkpoint_and_says_failed(capsys, tmp_path, demos_dir, monkeypatch):
+    import harness.trainer
+
+    real = harness.trainer.run_episode
+    calls = {"n": 0}
+
+    def diverging(env, policy, seed):
+        calls["n"] += 1
+        result = real(env, policy, seed)
+        return (float("nan"), *result[1:]) if calls["n"] >= 2 else result
+
+    monkeypatch.setattr(harness.trainer, "run_episode", diverging)
+    out = tmp_path / "r"
+    code = main(run_args(demos_dir, out))
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness:")]
+    assert code == 2 and len(err) == 1, err
+    assert "eval/return_mean is nan at step" in err[0] and str(out) in err[0]
+    status = json.loads((out / "status.json").read_text())
+    assert status["status"] == "failed" and "eval/return_mean" in status["error"]
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert len(rows) == 2 and "nan" not in rows[1]  # the header and the one good evaluation
+    assert (out / "checkpoint.pt").is_file()
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--steps", "0"], "--steps must be at least 1, got 0"),
+    (["--only", ",,,"], "--only ',,,' names no key=value"),
+    (["--only", "seed="], "not of the form key=value"),
+    (["--max-concurrent", "0"], "--max-concurrent cannot be 0"),
+])
+def test_sweep_options_that_would_start_the_whole_grid(capsys, tmp_path, extra, needle):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "s", "algorithms": ["td3"], "tasks": ["Hopper-v5"],
+                                     "demos": ["none"], "seeds": [1], "budget": "smoke"}))
+    (tmp_path / "results").mkdir()
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--no-tracking", *extra],
+            [tmp_path], needle)
+
+
+@pytest.mark.parametrize("name", ["..", ".", ".hidden"])
+def test_sweep_names_stay_inside_the_storage(capsys, tmp_path, name):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": name, "algorithms": ["td3"], "tasks": ["Hopper-v5"],
+                                     "demos": ["none"], "seeds": [1], "budget": "smoke"}))
+    (tmp_path / "results").mkdir()
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--no-tracking"],
+            [tmp_path], f"{name!r} must be a plain word")
+
+
+def test_sweep_with_missing_demos_leaves_nothing_so_the_fixed_rerun_starts(capsys, tmp_path):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "s", "algorithms": ["asilfd"], "tasks": ["Hopper-v5"],
+                                     "demos": ["expert"], "seeds": [1], "budget": "smoke"}))
+    empty = tmp_path / "no_demos"
+    empty.mkdir()
+    storage = tmp_path / "results"
+    storage.mkdir()
+    refused(capsys, ["sweep", str(sweep), "--storage", str(storage), "--no-tracking", "--no-fetch",
+                     "--demos-dir", str(empty)], [tmp_path], "no expert demonstrations for Hopper-v5")
+    assert not (storage / "s").exists()
+
+
+def test_demos_generate_checks_set_names_before_training(capsys, tmp_path):
+    store = tmp_path / "store"
+    store.mkdir()
+    refused(capsys, ["demos", "generate", "--task", "Hopper-v5", "--steps", "100000", "--expert-name", "../up",
+                     "--demos-dir", str(store), "--out", str(tmp_path / "work")], [tmp_path], "'../up'")
+
+
+# ---------------------------------------------------------------------- crashes
+def _header_bomb(path: Path) -> Path:
+    """A small canonical-looking archive whose ``obs`` header claims 10¹² rows."""
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f4", "fortran_order": False,
+                                                  "shape": (10**12, 11)})
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("format.npy", _npy(np.array("asilfd-harness-demos/1")))
+        z.writestr("obs.npy", b"\x93NUMPY\x01\x00" + header.getvalue()[8:] + b"\0" * 64)
+    return path
+
+
+def _npy(array: np.ndarray) -> bytes:
+    buffer = io.BytesIO()
+    np.save(buffer, array)
+    return buffer.getvalue()
+
+
+def test_a_demo_file_claiming_a_huge_array_is_refused_before_reading(capsys, tmp_path, demos_dir):
+    bomb = _header_bomb(tmp_path / "bomb.npz")
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(bomb)), [tmp_path], str(bomb),
+            "claims shape (1000000000000, 11)")
+
+
+def test_demos_list_shows_a_bad_set_as_unusable(capsys, tmp_path):
+    store = tmp_path / "store"
+    (store / "bombs").mkdir(parents=True)
+    _header_bomb(store / "bombs" / "expert_data_no_img_Hopper_scores_1_episodes_1.npz")
+    before = tree_hash(store)
+    assert main(["demos", "list", "--demos-dir", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert "UNUSABLE" in out and "claims shape" in out
+    assert tree_hash(store) == before
+
+
+def test_a_path_that_is_a_file_is_one_line_naming_it(capsys, tmp_path, demos_dir):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    refused(capsys, run_args(demos_dir, blocker / "run"), [tmp_path], str(blocker), "Not a directory")
+
+
+def test_report_leaves_out_a_bad_trial_and_lists_it(capsys, tmp_path, finished_run):
+    sweep = tmp_path / "sweep"
+    for tid in ("good", "nan", "text"):
+        dest = sweep / "trials" / tid
+        dest.mkdir(parents=True)
+        for f in ("config.yaml", "metrics.csv", "status.json"):
+            (dest / f).write_bytes((finished_run / f).read_bytes())
+    lines = (sweep / "trials" / "nan" / "metrics.csv").read_text().splitlines()
+    cells = lines[1].split(",")
+    header = lines[0].split(",")
+    cells[header.index("eval/return_mean")] = "nan"
+    (sweep / "trials" / "nan" / "metrics.csv").write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    malformed = "abc," + lines[1].split(",", 1)[1]  # a non-numeric step
+    (sweep / "trials" / "text" / "metrics.csv").write_text("\n".join([lines[0], malformed, *lines[2:]]) + "\n")
+    out = tmp_path / "report.pdf"
+    assert main(["report", str(sweep), "--out", str(out)]) == 0, capsys.readouterr().err
+    assert out.is_file()
+    from reports.load import load_sweep
+
+    trials = load_sweep(sweep).trials.set_index("trial_id")
+    assert trials.loc["good", "status"] == "finished"
+    assert trials.loc["nan", "status"] == "bad" and "eval/return_mean is nan" in trials.loc["nan", "error"]
+    assert trials.loc["text", "status"] == "bad" and "no valid step" in trials.loc["text", "error"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
+
+
+def test_a_corrupt_tuned_lambda_file_is_one_line(capsys, tmp_path, demos_dir):
+    tuned = tmp_path / "lambda.yaml"
+    tuned.write_text(yaml.safe_dump({"task": "Hopper-v5", "steps": 1000,
+                                     "params": {"lambda_schedule": "step", "lambda_interval": "soon"}}))
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--set", f"lambda={tuned}"), [tmp_path],
+            str(tuned), "lambda_interval must be an integer")
+
+
+def test_a_corrupt_optuna_database_is_one_line(capsys, tmp_path, demos_dir):
+    study = tmp_path / "results" / "tune_lambda_Hopper-v5"
+    study.mkdir(parents=True)
+    (study / "optuna.db").write_bytes(b"this is not sqlite" * 100)
+    refused(capsys, ["tune", "lambda", "--task", "Hopper-v5", "--storage", str(tmp_path / "results"),
+                     "--resume", "--demos-dir", str(demos_dir)], [tmp_path], "optuna.db", "not a readable Optuna study")
