@@ -42,3 +42,12 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
     # checkpoint (a full 1M-transition Ant buffer: +0.55 GiB of peak RSS, BENCHMARKS.md).
     with atomic_output(path) as f:
         torch.save(obj, f)
+
+
+def remove_stale_temporaries(directory: Path) -> None:
+    """Remove the hidden temporary files ``atomic_output`` leaves when its writer is killed
+    mid-write. Call it only while holding the directory's lock (``harness.locks``): then no
+    live writer can own one."""
+    for tmp in Path(directory).glob(".*.tmp"):
+        if tmp.is_file():
+            tmp.unlink(missing_ok=True)

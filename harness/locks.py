@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from harness.errors import HarnessError
+from harness.files import remove_stale_temporaries
 
 
 class LockedError(HarnessError):
@@ -70,13 +71,16 @@ class DirectoryLock:
 @contextlib.contextmanager
 def locked(directory: Path | str, what: str) -> Iterator[None]:
     """Hold ``directory``'s lock for the block; a directory that does not exist yet is created
-    for it and removed again if the block fails leaving it empty."""
+    for it and removed again if the block fails leaving it empty. The hidden temporary files a
+    killed writer left in it and its folders are removed first."""
     directory = Path(directory)
     created = not directory.exists()
     directory.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(directory, what)
     try:
         lock.acquire()
+        for folder in (directory, *(p for p in directory.iterdir() if p.is_dir())):
+            remove_stale_temporaries(folder)  # a killed writer's (a download's, a sweep.json's)
         yield
     except BaseException:
         if created:

@@ -32,7 +32,7 @@ from harness.demos import ensure_demos
 from harness.device import resolve_device
 from harness.envs import make_env, run_episode
 from harness.errors import ConfigError, HarnessError
-from harness.files import atomic_torch_save, atomic_write_bytes
+from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
 from harness.locks import DirectoryLock
 from harness.registry import get_algo
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
@@ -158,6 +158,7 @@ class Trainer:
         if not Path(run_dir).is_dir():
             raise HarnessError(f"{run_dir} is not a run directory (no {CONFIG_FILE} in it)")
         lock = DirectoryLock(run_dir, "run directory").acquire()  # one writer: rows never interleave
+        remove_stale_temporaries(Path(run_dir))  # of a checkpoint write that was killed
         run, params = read_run_config(run_dir)
         if steps is not None:
             run = replace(run, steps=steps)

@@ -353,3 +353,26 @@ def test_a_corrupt_optuna_database_is_one_line(capsys, tmp_path, demos_dir):
     (study / "optuna.db").write_bytes(b"this is not sqlite" * 100)
     refused(capsys, ["tune", "lambda", "--task", "Hopper-v5", "--storage", str(tmp_path / "results"),
                      "--resume", "--demos-dir", str(demos_dir)], [tmp_path], "optuna.db", "not a readable Optuna study")
+
+
+# ---------------------------------------------------------------------- other
+def test_a_killed_writers_temporary_file_is_removed_on_the_next_start(capsys, finished_run):
+    stale = finished_run / ".checkpoint.pt.abc123.tmp"
+    stale.write_bytes(b"half a checkpoint")
+    assert main(["run", "--resume", str(finished_run), "--steps", "180", "--no-progress"]) == 0
+    assert not stale.exists()
+
+
+def test_import_stores_only_the_arrays_the_harness_reads(capsys, tmp_path, demos_dir):
+    source = next((demos_dir / "sail_imperfect").glob("*Hopper*.npz"))
+    with np.load(source, allow_pickle=False) as archive:
+        arrays = {k: archive[k] for k in archive.files if k != "episode_starts"}
+    extra = tmp_path / "extra.npz"
+    np.savez(extra, **arrays, episode_starts=np.array([object()], dtype=object), notes=np.arange(3))
+    store = tmp_path / "store"
+    assert main(["demos", "import", str(extra), "--task", "Hopper-v5", "--quality", "imperfect",
+                 "--name", "mine", "--demos-dir", str(store)]) == 0
+    stored = next((store / "mine").glob("*.npz"))
+    with zipfile.ZipFile(stored) as z:
+        assert sorted(n[:-4] for n in z.namelist()) == sorted(k for k in arrays if k != "notes")
+    assert load_demos("mine", HOPPER, store).num_episodes == 4

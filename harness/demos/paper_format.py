@@ -31,6 +31,8 @@ from harness.demos.errors import DemoError
 from harness.tasks import TaskSpec
 
 REQUIRED_KEYS = ("obs", "actions", "rewards", "episode_returns")
+READ_KEYS = (*REQUIRED_KEYS, "next_obs")
+"""every array the harness reads from a file in this layout (an import stores only these)"""
 TIME_STEP = 1.0 / 1000  # the time feature's decrement per step
 
 

@@ -7,6 +7,7 @@ stderr). The directory's layout and names: ``naming.py``.
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ from harness.demos.naming import (
     resolve_demos_dir,
     set_dir,
 )
+from harness.demos.paper_format import READ_KEYS
 from harness.demos.sources import KNOWN_SHA256, paper_source, resolve_base_url
 from harness.files import atomic_write_bytes
 from harness.locks import locked
@@ -115,8 +117,13 @@ def _store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | No
     if existing and not replace:
         raise DemoError(f"demo set {name!r} already has a file for {task.env_id} ({existing[0]}); "
                         "pass --replace to replace it")
-    if data_from is not None:
+    if known is not None:  # an upstream file, SHA-256 verified: its bytes as they are
         atomic_write_bytes(dest, Path(data_from).read_bytes())
+    elif data_from is not None:  # only the arrays the harness reads (never, e.g., a pickled member)
+        arrays = read_arrays(Path(data_from))
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **{k: arrays[k] for k in READ_KEYS if k in arrays})
+        atomic_write_bytes(dest, buffer.getvalue())
     else:
         save_canonical(dest, demos, task, metadata)
     for old in existing:
