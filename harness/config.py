@@ -27,6 +27,7 @@ from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
 DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:\d+)?")
 SEED_MAX = 2**32 - 1
+MAX_THREADS = 1024
 INT_MAX = 2**63 - 1  # torch's and numpy's int64
 DEVICE_HELP = "auto (cuda when available, else cpu), cpu, cuda or cuda:N"
 
@@ -68,6 +69,8 @@ class RunConfig:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"precision {self.precision!r} is not one of {', '.join(PRECISIONS)}")
+        if self.threads > MAX_THREADS:  # torch segfaults at exit with 100000
+            raise ConfigError(f"threads must be at most {MAX_THREADS}, got {self.threads}")
         if not 0 <= self.seed <= SEED_MAX:
             raise ConfigError(f"seed must be in [0, {SEED_MAX}] (numpy's seed range), got {self.seed}")
         if not DEVICE_PATTERN.fullmatch(self.device):

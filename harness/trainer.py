@@ -109,9 +109,15 @@ class Trainer:
         self.eval_env = make_env(self.task)
         act_limit = float(self.env.action_space.high[0])
         self.device = resolve_device(run.device)
-        self.algo: Algorithm = self.entry.cls(
-            self.task.obs_dim, self.task.act_dim, act_limit, params, run.seed, self.device
-        )
+        try:
+            self.algo: Algorithm = self.entry.cls(
+                self.task.obs_dim, self.task.act_dim, act_limit, params, run.seed, self.device
+            )
+        except (MemoryError, RuntimeError) as e:  # numpy's and torch's allocation failures
+            if isinstance(e, RuntimeError) and "allocate" not in str(e):
+                raise
+            raise HarnessError(f"{run.algo}'s buffers and networks do not fit in memory with these "
+                               f"params ({first_line(e)}); lower buffer_capacity, num_critics or hidden") from e
         self.metrics = MetricsLog(self.run_dir / METRICS_FILE)
         # Loop state (all of it goes into the checkpoint).
         self.step = 0

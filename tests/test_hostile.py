@@ -163,6 +163,27 @@ def test_sweep_resume_checks_sweep_json(capsys, tmp_path):
             [tmp_path / "results"], "sweep.json", "steps_override must be at least 1")
 
 
+@pytest.mark.parametrize("status, needle", [
+    ({"status": "finished", "step": -3}, "step must be at least 0, got -3"),
+    ({"status": "done", "step": 10}, "status must be one of running, finished, failed"),
+    ("not json", "is not valid JSON"),
+])
+def test_sweep_resume_checks_every_status_json(capsys, tmp_path, status, needle):
+    from harness.sweep.grid import expand, load_sweep
+
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "s", "algorithms": ["td3"], "tasks": ["Hopper-v5"],
+                                     "demos": ["none"], "seeds": [1], "budget": "smoke"}))
+    (trial,) = expand(load_sweep(sweep), "smoke")
+    sweep_dir = tmp_path / "results" / "s"
+    (sweep_dir / "trials" / trial.trial_id).mkdir(parents=True)
+    (sweep_dir / "sweep.json").write_text(json.dumps({"budget": "smoke", "trials": []}))
+    text = status if isinstance(status, str) else json.dumps(status)
+    (sweep_dir / "trials" / trial.trial_id / "status.json").write_text(text)
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--resume", "--no-tracking"],
+            [tmp_path], "status.json", needle)
+
+
 # ---------------------------------------------------------------------- accepted and wrong
 def _far_actions_file(tmp_path: Path, demos_dir: Path, scale: float) -> Path:
     demos = load_demos("expert", HOPPER, demos_dir)
@@ -185,6 +206,11 @@ def test_the_paper_files_stay_within_the_tolerance(demos_dir):
             load_demos(quality, get_task(task), demos_dir)  # raises if they did not
 
 
+def test_memory_a_config_cannot_have_is_one_line(capsys, tmp_path, demos_dir):
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--set", "buffer_capacity=10000000000"), [tmp_path],
+            "do not fit in memory", "410. GiB")
+
+
 @pytest.mark.parametrize("extra, needle", [
     (["--set", "lambda0=.nan"], "'lambda0': nan is not a finite number"),
     (["--set", "actor_lr=.inf"], "'actor_lr': inf is not a finite number"),
@@ -197,6 +223,7 @@ def test_the_paper_files_stay_within_the_tolerance(demos_dir):
     (["--set", "buffer_capacity=1e300"], "'buffer_capacity'"),
     (["--seed", "-1"], "seed must be in [0, 4294967295]"),
     (["--seed", str(2**40)], "seed must be in [0, 4294967295]"),
+    (["--threads", "100000"], "threads must be at most 1024"),
 ])
 def test_bad_parameter_values_are_refused_before_anything_is_written(capsys, tmp_path, demos_dir, extra, needle):
     refused(capsys, run_args(demos_dir, tmp_path / "r", *extra), [tmp_path], needle)
