@@ -269,6 +269,16 @@ def test_sweep_options_that_would_start_the_whole_grid(capsys, tmp_path, extra, 
             [tmp_path], needle)
 
 
+def test_a_huge_grid_is_refused_before_it_is_expanded(capsys, tmp_path):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "s", "algorithms": ["td3"], "tasks": ["Hopper-v5"],
+                                     "demos": ["none"], "seeds": list(range(100_000)), "budget": "smoke"}))
+    start = time.perf_counter()
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--no-tracking"],
+            [tmp_path], "the grid has 100000 trials, more than max_trials 2000")
+    assert time.perf_counter() - start < 30
+
+
 @pytest.mark.parametrize("name", ["..", ".", ".hidden"])
 def test_sweep_names_stay_inside_the_storage(capsys, tmp_path, name):
     sweep = tmp_path / "s.yaml"

@@ -85,6 +85,12 @@ def trial_id(algo: str, task: str, demos: str, variant: str, seed: int) -> str:
 def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: str | None = None) -> list[Trial]:
     """Every trial of the grid, each config resolved and checked (errors name the sweep file)."""
     budget = effective_budget(sweep, budget_name, steps)
+    size = sum(len(sweep.tasks) * (len(sweep.demos) if get_algo(a).cls.uses_demos else 1) * len(sweep.seeds)
+               * max(1, sum(v.algorithms is None or a in v.algorithms for v in sweep.variants))
+               for a in sweep.algorithms)
+    if size > sweep.max_trials:  # counted before any config is resolved
+        raise SweepError(f"sweep file {sweep.source}: the grid has {size} trials, more than max_trials "
+                         f"{sweep.max_trials}; set max_trials: {size} in the file if that is meant")
     used_patterns: set[str] = set()
     trials: list[Trial] = []
     seen: dict[str, str] = {}  # trial id → its demos

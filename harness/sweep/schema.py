@@ -21,6 +21,7 @@ seeds × variants, with per-algorithm parameters, step budgets and the resources
       smoke: {steps: 2000}
     resources: {cpu: 1, gpu: 0}     # per trial; torch uses `cpu` threads
     precision: fp32                 # of the updates: fp32, or bf16 (harness run --precision)
+    max_trials: 2000                # a larger grid is refused unless raised here
 
 Budgets set the run length, the evaluation cadence and how a reduced budget shrinks the
 parameters that are themselves budgets: ``scale`` multiplies the resolved value of every
@@ -38,6 +39,7 @@ from __future__ import annotations
 
 import importlib.resources
 import itertools
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +53,10 @@ from harness.sweep.budgets import DEFAULT_BUDGETS, Budget
 from harness.sweep.errors import SweepError
 from harness.tasks import PAPER_SEEDS, get_task
 
+MAX_TRIALS = 2000
+"""the default cap on a sweep's grid (the paper's full grid: 6 methods × 4 tasks × 3 demo sets ×
+5 seeds = 360 trials at most); expanding resolves every trial's config, so a grid of millions
+would take minutes before its first message"""
 SAFE_NAME = re.compile(r"[A-Za-z0-9_.=,+-]+")
 
 
@@ -89,11 +95,13 @@ class Sweep:
     precision: str = "fp32"
     """precision of every trial's updates (``harness run --precision``)"""
     description: str = ""
+    max_trials: int = MAX_TRIALS
+    """the most trials the grid may have (a larger grid is refused unless the file raises this)"""
 
 
 # ---------------------------------------------------------------------- reading a sweep file
 TOP_KEYS = ("name", "description", "algorithms", "tasks", "demos", "seeds", "params", "variants",
-            "budget", "budgets", "resources", "precision")
+            "budget", "budgets", "resources", "precision", "max_trials")
 BUDGET_KEYS = ("steps", "eval_every", "eval_episodes", "checkpoint_every", "scale", "cap", "note")
 
 
@@ -144,6 +152,8 @@ class _Reader:
     def number(self, value: Any, key: str, minimum: float | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"must be a number, not {_kind(value)} {value!r}")
+        if not math.isfinite(value):
+            raise self.fail(key, f"must be a finite number, got {value}")
         if minimum is not None and value < minimum:
             raise self.fail(key, f"must be at least {minimum}, got {value}")
         return float(value)
@@ -247,7 +257,7 @@ def read_sweep_file(name_or_path: str | Path) -> Sweep:
     sweep = Sweep(name=name, source=str(path), algorithms=algorithms, tasks=tasks, demos=demos,
                   seeds=seeds, params=params, variants=variants, budget=budget, budgets=built,
                   resources=resources, description=r.string(data.get("description", ""), "description"),
-                  precision=precision)
+                  precision=precision, max_trials=r.integer(data.get("max_trials", MAX_TRIALS), "max_trials", 1))
     return sweep
 
 
