@@ -64,10 +64,13 @@ class MetricsLog:
         self.header: list[str] = []
         self.rows = 0
         if path.exists():
-            with open(path, newline="") as f:
-                reader = csv.reader(f)
-                self.header = next(reader, [])
-                self.rows = sum(1 for _ in reader)
+            try:
+                with open(path, newline="") as f:
+                    reader = csv.reader(f)
+                    self.header = next(reader, [])
+                    self.rows = sum(1 for _ in reader)
+            except (UnicodeDecodeError, csv.Error) as e:
+                raise validate.CorruptFile(f"{path} is not a metrics file the harness wrote ({e})") from e
 
     def read(self) -> list[dict[str, str]]:
         if not self.path.exists():

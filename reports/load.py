@@ -24,7 +24,7 @@ import pandas as pd
 import yaml
 
 from harness.errors import HarnessError, suggest
-from harness.rundir import CONFIG_FILE, METRICS_FILE, STATUS_FILE, SWEEP_FILE, TRIAL_FILE, TRIALS_DIR
+from harness.rundir import CONFIG_FILE, METRICS_FILE, STATUS_FILE, SWEEP_FILE, TRIAL_FILE, TRIALS_DIR, read_status
 from harness.tasks import PAPER_EVAL_EVERY, TASKS
 
 TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
@@ -174,8 +174,8 @@ def _read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any]
     status: dict[str, Any] = {}
     try:
         if (trial_dir / STATUS_FILE).exists():
-            status = _read_json(trial_dir / STATUS_FILE)
-    except (OSError, ValueError) as e:
+            status = read_status(trial_dir)  # type- and range-checked
+    except (OSError, HarnessError) as e:
         errors.append(f"{STATUS_FILE} unreadable ({e})")
     row["step"] = status.get("step")
     steps = row.get("steps")

@@ -362,6 +362,10 @@ def test_report_leaves_out_a_bad_trial_and_lists_it(capsys, tmp_path, finished_r
     header = lines[0].split(",")
     cells[header.index("eval/return_mean")] = "nan"
     (sweep / "trials" / "nan" / "metrics.csv").write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    (sweep / "trials" / "good2").mkdir()
+    for f in ("config.yaml", "metrics.csv"):
+        (sweep / "trials" / "good2" / f).write_bytes((finished_run / f).read_bytes())
+    (sweep / "trials" / "good2" / "status.json").write_text('{"status": "finished", "step": "x"}')
     malformed = "abc," + lines[1].split(",", 1)[1]  # a non-numeric step
     (sweep / "trials" / "text" / "metrics.csv").write_text("\n".join([lines[0], malformed, *lines[2:]]) + "\n")
     out = tmp_path / "report.pdf"
@@ -373,6 +377,7 @@ def test_report_leaves_out_a_bad_trial_and_lists_it(capsys, tmp_path, finished_r
     assert trials.loc["good", "status"] == "finished"
     assert trials.loc["nan", "status"] == "bad" and "eval/return_mean is nan" in trials.loc["nan", "error"]
     assert trials.loc["text", "status"] == "bad" and "no valid step" in trials.loc["text", "error"]
+    assert trials.loc["good2", "status"] == "unreadable" and "step must be an integer" in trials.loc["good2", "error"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
 
 
@@ -393,6 +398,17 @@ def test_a_corrupt_optuna_database_is_one_line(capsys, tmp_path, demos_dir):
 
 
 # ---------------------------------------------------------------------- other
+@pytest.mark.parametrize("name, content, needle", [
+    ("metrics.csv", b"\xff\xfe\x00bad", "is not a metrics file the harness wrote"),
+    ("config.yaml", b"\xff\xfe\x00bad", "is not UTF-8 text"),
+    ("config.yaml", b"run: [1\n", "is not valid YAML"),
+])
+def test_a_damaged_run_file_is_one_line_on_resume(capsys, finished_run, name, content, needle):
+    (finished_run / name).write_bytes(content)
+    refused(capsys, ["run", "--resume", str(finished_run), "--no-progress"], [finished_run],
+            str(finished_run / name), needle)
+
+
 def test_a_killed_writers_temporary_file_is_removed_on_the_next_start(capsys, finished_run):
     stale = finished_run / ".checkpoint.pt.abc123.tmp"
     stale.write_bytes(b"half a checkpoint")
