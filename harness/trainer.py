@@ -310,7 +310,7 @@ class Trainer:
         """A diverged run stops here: its metrics and last checkpoint stay those of the last good
         evaluation, and ``status.json`` says failed, with the reason."""
         bad = next((k for k, v in row.items() if k.startswith(("eval/", "losses/"))
-                    and isinstance(v, float) and not math.isfinite(v)), None)
+                    and isinstance(v, (float, np.floating)) and not math.isfinite(v)), None)
         if bad is None:
             return
         error = (f"run {self.run_dir} diverged: {bad} is {row[bad]} at step {self.step}; the last good "

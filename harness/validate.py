@@ -6,6 +6,7 @@ numbers (a negative row count would otherwise drop rows)."""
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 from harness.errors import HarnessError
@@ -30,7 +31,7 @@ def integer(value: Any, where: str, low: int = 0, high: int | None = None) -> in
 
 def number(value: Any, where: str, low: float = -math.inf, allow_nan: bool = False) -> float:
     """``value`` as a float ≥ ``low``, finite (NaN only where ``allow_nan``)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise CorruptFile(f"{where} must be a number, not {value!r}")
     value = float(value)
     if math.isnan(value):

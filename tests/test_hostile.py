@@ -429,3 +429,39 @@ def test_import_stores_only_the_arrays_the_harness_reads(capsys, tmp_path, demos
     with zipfile.ZipFile(stored) as z:
         assert sorted(n[:-4] for n in z.namelist()) == sorted(k for k in arrays if k != "notes")
     assert load_demos("mine", HOPPER, store).num_episodes == 4
+
+
+def test_a_trickling_download_meets_its_deadline_and_leaves_nothing(capsys, tmp_path, monkeypatch):
+    import http.server
+    import threading
+
+    import harness.demos.fetch
+
+    class Trickle(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):  # noqa: N802 - http.server's name
+            self.send_response(200)
+            self.end_headers()  # no Content-Length: the body ends when the connection does
+            try:
+                for _ in range(100):
+                    self.wfile.write(b"x")
+                    self.wfile.flush()
+                    time.sleep(0.05)
+            except OSError:  # the client gave up
+                pass
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Trickle)
+    server.daemon_threads, server.block_on_close = True, False  # do not wait for the trickle
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    monkeypatch.setattr(harness.demos.fetch, "DEADLINE_S", 0.5)
+    store = tmp_path / "store"
+    store.mkdir()
+    try:
+        refused(capsys, ["demos", "fetch", "--task", "Hopper-v5", "--quality", "expert", "--demos-dir", str(store),
+                         "--base-url", f"http://127.0.0.1:{server.server_address[1]}"], [store], "within 0.5 s")
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert not list(store.iterdir())  # no hidden partial file, no empty set folder

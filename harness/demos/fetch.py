@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import http.client
+import time
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -26,6 +27,8 @@ from harness.files import atomic_output
 from harness.locks import locked
 
 TIMEOUT_S = 30.0
+DEADLINE_S = 600.0
+"""the most one file's download may take, however the server trickles (the largest is 4 MB)"""
 CHUNK = 1 << 16
 SCHEMES = ("http", "https", "file")
 
@@ -64,7 +67,11 @@ def download_verified(url: str, dest: Path, sha256: str, size: int) -> None:
                 declared = response.headers.get("Content-Length")
                 if declared is not None and declared.isdigit() and int(declared) != size:
                     raise FetchError(f"{url}: the server offers {int(declared)} bytes, expected {size}")
-                while block := response.read(CHUNK):
+                deadline = time.monotonic() + DEADLINE_S
+                while block := response.read1(CHUNK):  # what has arrived: a trickle meets the deadline
+                    if time.monotonic() > deadline:
+                        raise FetchError(f"download of {url} did not finish within {DEADLINE_S:g} s "
+                                         f"({received} of {size} bytes)")
                     received += len(block)
                     if received > size:
                         raise FetchError(f"{url}: the response is longer than the expected {size} bytes")
