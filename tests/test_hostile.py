@@ -302,11 +302,15 @@ def test_sweep_with_missing_demos_leaves_nothing_so_the_fixed_rerun_starts(capsy
     assert not (storage / "s").exists()
 
 
-def test_demos_generate_checks_set_names_before_training(capsys, tmp_path):
+@pytest.mark.parametrize("extra, needle", [
+    (["--expert-name", "../up"], "'../up'"),
+    (["--episodes", "0"], "--episodes must be in [1, 1000], got 0"),
+])
+def test_demos_generate_checks_its_options_before_training(capsys, tmp_path, extra, needle):
     store = tmp_path / "store"
     store.mkdir()
-    refused(capsys, ["demos", "generate", "--task", "Hopper-v5", "--steps", "100000", "--expert-name", "../up",
-                     "--demos-dir", str(store), "--out", str(tmp_path / "work")], [tmp_path], "'../up'")
+    refused(capsys, ["demos", "generate", "--task", "Hopper-v5", "--steps", "100000", *extra,
+                     "--demos-dir", str(store), "--out", str(tmp_path / "work")], [tmp_path], needle)
 
 
 # ---------------------------------------------------------------------- crashes

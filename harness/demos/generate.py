@@ -85,6 +85,10 @@ def choose_snapshots(snapshots: list[Snapshot]) -> tuple[Snapshot, Snapshot, str
     return expert, imperfect, warning
 
 
+MAX_EPISODES = 1000
+"""the most trajectories one generated set may hold (the paper's sets: 4)"""
+
+
 def rollout(actor: Any, task: TaskSpec, episodes: int, seed: int, source: str) -> Demonstrations:
     """``episodes`` deterministic episodes of ``actor`` (an ``algorithms.networks.Actor``)."""
     env = make_env(task)
@@ -142,7 +146,9 @@ def generate_demos(
     ``names`` (expert, imperfect)."""
     log = log or (lambda message: print(message, file=sys.stderr))
     demos_dir = resolve_demos_dir(demos_dir)
-    for name in names:  # fail now, not after hours of training
+    if not 1 <= episodes <= MAX_EPISODES:  # fail now, not after hours of training
+        raise DemoError(f"--episodes must be in [1, {MAX_EPISODES}], got {episodes}")
+    for name in names:
         if name not in FOLDERS:
             check_set_name(name)
     if not replace:
