@@ -10,6 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from harness.errors import HarnessError
+
+MAX_REPS = 100_000
+"""the most bootstrap resamples (each is one pass over every run's scores)"""
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", help="sweep name (a directory under --storage) or a path to a sweep directory")
@@ -26,9 +30,12 @@ def main(args: argparse.Namespace) -> int:
     from reports.load import load_sweep, resolve_sweep
     from reports.pdf import build_report
 
+    if args.reps is not None and not 1 <= args.reps <= MAX_REPS:
+        raise HarnessError(f"--reps must be in [1, {MAX_REPS}], got {args.reps}")
     path = resolve_sweep(args.sweep, args.storage)
     results = load_sweep(path)
-    report = build_report(results, args.out or path / "report.pdf", reps=args.reps or stats.REPS)
+    reps = args.reps if args.reps is not None else stats.REPS
+    report = build_report(results, args.out or path / "report.pdf", reps=reps)
     not_finished = int((results.trials["status"] != "finished").sum())
     print(f"report: {report.pdf} ({len(report.pages)} pages: {', '.join(report.pages)})")
     print(f"figures and tables: {report.folder}/ ({len(report.files) - 1} files)")

@@ -385,6 +385,13 @@ def test_report_leaves_out_a_bad_trial_and_lists_it(capsys, tmp_path, finished_r
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
 
 
+@pytest.mark.parametrize("reps", ["0", "-5", "1000000000"])
+def test_report_reps_out_of_range(capsys, tmp_path, reps):
+    (tmp_path / "sweep").mkdir()
+    refused(capsys, ["report", str(tmp_path / "sweep"), "--reps", reps], [tmp_path],
+            f"--reps must be in [1, 100000], got {reps}")
+
+
 def test_a_corrupt_tuned_lambda_file_is_one_line(capsys, tmp_path, demos_dir):
     tuned = tmp_path / "lambda.yaml"
     tuned.write_text(yaml.safe_dump({"task": "Hopper-v5", "steps": 1000,
