@@ -4,7 +4,9 @@ directory, a demos store.
 The lock is ``flock`` on the directory itself, so it adds no file to the tree and the operating
 system releases it when the holder exits, however it dies (SIGKILL included): no stale lock is
 ever left to clean up. A second writer is refused at once with the holder's pid, which Linux
-lists in ``/proc/locks`` (elsewhere the message says "another process").
+lists in ``/proc/locks`` (elsewhere the message says "another process"). Where the file system
+cannot lock a directory (NFS emulates ``flock`` with write locks), an empty ``.lock`` file in it
+is locked instead.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ from pathlib import Path
 
 from harness.errors import HarnessError
 from harness.files import remove_stale_temporaries
+
+FALLBACK_FILE = ".lock"
+"""the file locked instead where a directory cannot be (NFS)"""
 
 
 class LockedError(HarnessError):
@@ -34,7 +39,7 @@ def lock_holder(fd: int) -> int | None:
     for line in lines:
         # "1: FLOCK  ADVISORY  WRITE 12345 00:2a:67890 0 EOF"
         parts = line.split()
-        if len(parts) >= 6 and parts[1] == "FLOCK" and parts[5] == inode and parts[4].isdigit():
+        if len(parts) >= 6 and parts[1] in ("FLOCK", "POSIX") and parts[5] == inode and parts[4].isdigit():
             return int(parts[4])
     return None
 
@@ -49,7 +54,14 @@ class DirectoryLock:
     def acquire(self) -> DirectoryLock:
         fd = os.open(self.directory, os.O_RDONLY | os.O_DIRECTORY)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise
+            except OSError:  # NFS emulates flock by a write lock, which a directory cannot take
+                os.close(fd)
+                fd = os.open(self.directory / FALLBACK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = lock_holder(fd)
             os.close(fd)

@@ -33,7 +33,7 @@ from harness.device import resolve_device
 from harness.envs import make_env, run_episode
 from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
-from harness.locks import DirectoryLock
+from harness.locks import FALLBACK_FILE, DirectoryLock
 from harness.registry import get_algo
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
 from harness.tasks import get_task
@@ -139,7 +139,7 @@ class Trainer:
     def create(cls, run: RunConfig, overrides: dict[str, Any], run_dir: Path, **kwargs) -> Trainer:
         """A new run in a new (or empty) directory."""
         run_dir = Path(run_dir)
-        if run_dir.exists() and any(run_dir.iterdir()):
+        if run_dir.exists() and holds_files(run_dir):
             raise HarnessError(
                 f"run directory {run_dir} already exists and is not empty; "
                 "resume it with --resume or choose another --out"
@@ -153,7 +153,7 @@ class Trainer:
         trainer.demos = demos
         run_dir.mkdir(parents=True, exist_ok=True)
         trainer.lock = DirectoryLock(run_dir, "run directory").acquire()
-        if any(run_dir.iterdir()):  # another `harness run --out` got there first
+        if holds_files(run_dir):  # another `harness run --out` got there first
             raise HarnessError(f"run directory {run_dir} was filled by another process meanwhile; choose another --out")
         write_config(run_dir, run, params)
         return trainer
@@ -396,6 +396,11 @@ class Trainer:
         # Seed once (gymnasium needs a first seeded reset), then restore the stream.
         self.env.reset(seed=self.run.seed)
         self.env.unwrapped.np_random.bit_generator.state = env_rng
+
+
+def holds_files(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds anything but its lock file (NFS, ``harness.locks``)."""
+    return any(p.name != FALLBACK_FILE for p in run_dir.iterdir())
 
 
 def load_run_demos(run: RunConfig) -> Demonstrations | None:

@@ -104,6 +104,29 @@ def test_lock_is_released_when_its_holder_dies(capsys, finished_run, holder):
     assert main(["run", "--resume", str(finished_run), "--steps", "180", "--no-progress"]) == 0
 
 
+def test_lock_falls_back_to_a_lock_file_where_a_directory_cannot_be_locked(monkeypatch, tmp_path):
+    import errno
+    import fcntl
+    import stat
+
+    from harness.locks import DirectoryLock, LockedError
+
+    real = fcntl.flock
+
+    def nfs_like(fd, operation):  # NFS: flock is a write lock, which a read-only directory fd cannot take
+        if stat.S_ISDIR(os.fstat(fd).st_mode):
+            raise OSError(errno.EBADF, "Bad file descriptor")
+        return real(fd, operation)
+
+    monkeypatch.setattr(fcntl, "flock", nfs_like)
+    first = DirectoryLock(tmp_path, "run directory").acquire()
+    assert (tmp_path / ".lock").is_file()
+    with pytest.raises(LockedError, match=f"in use by process {os.getpid()}"):
+        DirectoryLock(tmp_path, "run directory").acquire()
+    first.release()
+    DirectoryLock(tmp_path, "run directory").acquire().release()
+
+
 def test_second_writer_of_a_demos_store_is_refused(capsys, tmp_path, demos_dir, holder):
     store = tmp_path / "store"
     store.mkdir()
