@@ -83,10 +83,10 @@ class DirectoryLock:
 @contextlib.contextmanager
 def locked(directory: Path | str, what: str) -> Iterator[None]:
     """Hold ``directory``'s lock for the block; a directory that does not exist yet is created
-    for it and removed again if the block fails leaving it empty. The hidden temporary files a
+    for it (with its parents) and removed again if the block fails leaving it empty. The hidden temporary files a
     killed writer left in it and its folders are removed first."""
     directory = Path(directory)
-    created = not directory.exists()
+    created = [d for d in (directory, *directory.parents) if not d.exists()]  # deepest first
     directory.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(directory, what)
     try:
@@ -95,9 +95,9 @@ def locked(directory: Path | str, what: str) -> Iterator[None]:
             remove_stale_temporaries(folder)  # a killed writer's (a download's, a sweep.json's)
         yield
     except BaseException:
-        if created:
+        for folder in created:
             with contextlib.suppress(OSError):
-                directory.rmdir()  # only if still empty
+                folder.rmdir()  # only if still empty
         raise
     finally:
         lock.release()

@@ -318,11 +318,10 @@ def test_sweep_with_missing_demos_leaves_nothing_so_the_fixed_rerun_starts(capsy
                                      "demos": ["expert"], "seeds": [1], "budget": "smoke"}))
     empty = tmp_path / "no_demos"
     empty.mkdir()
-    storage = tmp_path / "results"
-    storage.mkdir()
+    storage = tmp_path / "results"  # not there yet: the refused sweep must not leave it behind
     refused(capsys, ["sweep", str(sweep), "--storage", str(storage), "--no-tracking", "--no-fetch",
                      "--demos-dir", str(empty)], [tmp_path], "no expert demonstrations for Hopper-v5")
-    assert not (storage / "s").exists()
+    assert not storage.exists()
 
 
 @pytest.mark.parametrize("extra, needle", [
