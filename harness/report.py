@@ -13,6 +13,8 @@ from pathlib import Path
 
 from harness.errors import HarnessError
 
+MAX_REPS = 100_000
+"""the most bootstrap resamples (each is one pass over every run's scores)"""
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", nargs="+", metavar="SWEEP_OR_RUN_DIR",
@@ -33,6 +35,8 @@ def main(args: argparse.Namespace) -> int:
     from reports.pdf import build_report
     from reports.runs import is_run_dir, load_runs
 
+    if args.reps is not None and not 1 <= args.reps <= MAX_REPS:
+        raise HarnessError(f"--reps must be in [1, {MAX_REPS}], got {args.reps}")
     if all(is_run_dir(Path(p)) for p in args.sweep):
         results = load_runs(args.sweep)
     elif len(args.sweep) == 1:
@@ -41,7 +45,8 @@ def main(args: argparse.Namespace) -> int:
         not_runs = [p for p in args.sweep if not is_run_dir(Path(p))]
         raise HarnessError(f"{not_runs[0]} is not a run directory (no config.yaml): report one sweep, or "
                            "one or more run directories")
-    report = build_report(results, args.out or results.path / "report.pdf", reps=args.reps or stats.REPS)
+    reps = args.reps if args.reps is not None else stats.REPS
+    report = build_report(results, args.out or results.path / "report.pdf", reps=reps)
     not_finished = int((results.trials["status"] != "finished").sum())
     print(f"report: {report.pdf} ({len(report.pages)} pages: {', '.join(report.pages)})")
     print(f"figures and tables: {report.folder}/ ({len(report.files) - 1} files)")

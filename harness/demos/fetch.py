@@ -9,8 +9,10 @@ problem. A file already present with the right checksum is not downloaded again.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import http.client
+import time
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -22,8 +24,11 @@ from harness.demos.errors import FetchError
 from harness.demos.naming import file_glob
 from harness.demos.sources import DemoSource, resolve_base_url
 from harness.files import atomic_output
+from harness.locks import locked
 
 TIMEOUT_S = 30.0
+DEADLINE_S = 600.0
+"""the most one file's download may take, however the server trickles (the largest is 4 MB)"""
 CHUNK = 1 << 16
 SCHEMES = ("http", "https", "file")
 
@@ -62,7 +67,11 @@ def download_verified(url: str, dest: Path, sha256: str, size: int) -> None:
                 declared = response.headers.get("Content-Length")
                 if declared is not None and declared.isdigit() and int(declared) != size:
                     raise FetchError(f"{url}: the server offers {int(declared)} bytes, expected {size}")
-                while block := response.read(CHUNK):
+                deadline = time.monotonic() + DEADLINE_S
+                while block := response.read1(CHUNK):  # what has arrived: a trickle meets the deadline
+                    if time.monotonic() > deadline:
+                        raise FetchError(f"download of {url} did not finish within {DEADLINE_S:g} s "
+                                         f"({received} of {size} bytes)")
                     received += len(block)
                     if received > size:
                         raise FetchError(f"{url}: the response is longer than the expected {size} bytes")
@@ -88,7 +97,12 @@ def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = Non
     """One paper file into ``demos_dir/<folder>/<upstream name>``, unless already verified, or
     unless the folder holds another file for the task (an imported or generated set, which a
     second file would make ambiguous)."""
-    folder = Path(demos_dir) / source.folder
+    with locked(demos_dir, "demos store"):
+        return _fetch_source(source, Path(demos_dir), base_url)
+
+
+def _fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None) -> FetchResult:
+    folder = demos_dir / source.folder
     dest = folder / source.filename
     existed = dest.is_file()
     if existed and sha256_of(dest) == source.sha256:
@@ -99,7 +113,14 @@ def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = Non
         return FetchResult(source, others[0], "skipped")
     base = resolve_base_url(base_url)
     check_base_url(base)
-    download_verified(source.url(base), dest, source.sha256, source.size)
+    created = not folder.exists()
+    try:
+        download_verified(source.url(base), dest, source.sha256, source.size)
+    except BaseException:
+        if created:  # a failed fetch leaves no empty set folder behind
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
     return FetchResult(source, dest, "replaced" if existed else "downloaded")
 
 

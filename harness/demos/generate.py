@@ -32,8 +32,8 @@ from algorithms.base import Demonstrations
 from algorithms.networks import Actor
 from harness.config import RunConfig, build
 from harness.demos.errors import DemoError
-from harness.demos.naming import file_glob, resolve_demos_dir, set_dir
-from harness.demos.store import store_file
+from harness.demos.naming import FOLDERS, file_glob, resolve_demos_dir, set_dir
+from harness.demos.store import check_set_name, store_file
 from harness.envs import make_env, run_episode
 from harness.files import atomic_torch_save, atomic_write_bytes
 from harness.registry import get_algo
@@ -83,6 +83,10 @@ def choose_snapshots(snapshots: list[Snapshot]) -> tuple[Snapshot, Snapshot, str
         warning = (f"no snapshot scored 40-50% of the expert ({expert.eval_return:.1f}); the imperfect set comes "
                    f"from step {imperfect.step}, at {fraction:.0%}")
     return expert, imperfect, warning
+
+
+MAX_EPISODES = 1000
+"""the most trajectories one generated set may hold (the paper's sets: 4)"""
 
 
 def rollout(actor: Any, task: TaskSpec, episodes: int, seed: int, source: str) -> Demonstrations:
@@ -142,7 +146,12 @@ def generate_demos(
     ``names`` (expert, imperfect)."""
     log = log or (lambda message: print(message, file=sys.stderr))
     demos_dir = resolve_demos_dir(demos_dir)
-    if not replace:  # fail now, not after hours of training
+    if not 1 <= episodes <= MAX_EPISODES:  # fail now, not after hours of training
+        raise DemoError(f"--episodes must be in [1, {MAX_EPISODES}], got {episodes}")
+    for name in names:
+        if name not in FOLDERS:
+            check_set_name(name)
+    if not replace:
         for name in names:
             existing = sorted(set_dir(demos_dir, name).glob(file_glob(task.family)))
             if existing:

@@ -7,6 +7,7 @@ stderr). The directory's layout and names: ``naming.py``.
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,8 +34,10 @@ from harness.demos.naming import (
     resolve_demos_dir,
     set_dir,
 )
+from harness.demos.paper_format import READ_KEYS
 from harness.demos.sources import KNOWN_SHA256, paper_source, resolve_base_url
 from harness.files import atomic_write_bytes
+from harness.locks import locked
 from harness.tasks import FAMILIES, TASKS, TaskSpec
 
 
@@ -89,7 +92,7 @@ def ensure_demos(spec: str, task: TaskSpec, demos_dir: Path | str | None = None,
 
 
 # ---------------------------------------------------------------------- import
-def _check_name(name: str) -> None:
+def check_set_name(name: str) -> None:
     if not is_set_name(name):
         raise DemoError(f"demo set name {name!r} must be a plain word (letters, digits, _ . -), "
                         "not mixed, none or a folder name of the paper's sets")
@@ -99,8 +102,14 @@ def store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | Non
                metadata: dict[str, Any] | None, replace: bool) -> Path:
     """Put a set's file for ``task`` into ``demos_dir/<set folder>/``: ``data_from``'s bytes as
     they are (paper layout), or ``demos`` written in the canonical format with ``metadata``."""
+    with locked(demos_dir, "demos store"):  # one writer: two imports never race on a set's file
+        return _store_file(demos_dir, name, task, data_from, demos, metadata, replace)
+
+
+def _store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | None, demos: Demonstrations,
+                metadata: dict[str, Any] | None, replace: bool) -> Path:
     if name not in FOLDERS:
-        _check_name(name)
+        check_set_name(name)
     folder = set_dir(demos_dir, name)
     known = KNOWN_SHA256.get(sha256_of(data_from)) if data_from is not None else None
     dest = folder / (known.filename if known else
@@ -111,8 +120,13 @@ def store_file(demos_dir: Path, name: str, task: TaskSpec, data_from: Path | Non
     if existing and not replace:
         raise DemoError(f"demo set {name!r} already has a file for {task.env_id} ({existing[0]}); "
                         "pass --replace to replace it")
-    if data_from is not None:
+    if known is not None:  # an upstream file, SHA-256 verified: its bytes as they are
         atomic_write_bytes(dest, Path(data_from).read_bytes())
+    elif data_from is not None:  # only the arrays the harness reads (never, e.g., a pickled member)
+        arrays = read_arrays(Path(data_from))
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **{k: arrays[k] for k in READ_KEYS if k in arrays})
+        atomic_write_bytes(dest, buffer.getvalue())
     else:
         save_canonical(dest, demos, task, metadata)
     for old in existing:
