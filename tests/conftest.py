@@ -30,8 +30,12 @@ def no_network_fetch(monkeypatch):
 
 @pytest.fixture(scope="session")
 def demos_dir() -> Path:
+    """The paper's demo files. Without them the tests that need them are skipped, saying how to
+    provide them, and the rest still run; CI (``.ci/run``) refuses to start without them, so a
+    skip there cannot hide a failure."""
     if not (DEMOS_DIR / "opolo_expert").is_dir():
-        pytest.fail(f"the paper's demo files are not at {DEMOS_DIR}; set HARNESS_DEMOS_DIR")
+        pytest.skip(f"needs the paper's demo files: set HARNESS_DEMOS_DIR to a folder holding them (not found at "
+                    f"{DEMOS_DIR}), or fetch them with `HARNESS_DEMOS_DIR=DIR harness demos fetch`")
     return DEMOS_DIR
 
 

@@ -24,6 +24,7 @@ from harness.tasks import TASKS
 from tests.conftest import DEMOS_DIR
 
 SHARED = DEMOS_DIR  # the demos directory of the demos_dir fixture (conftest.py)
+pytestmark = pytest.mark.usefixtures("demos_dir")  # the whole module reads the paper's files
 HOPPER = TASKS["Hopper-v5"]
 HOPPER_EXPERT = next(s for s in SOURCES if s.quality == "expert" and s.family == "Hopper")
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=16", "--set", "start_steps=50"]

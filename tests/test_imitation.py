@@ -29,7 +29,6 @@ from harness.registry import ALGORITHMS
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE
 from harness.tasks import get_task
 from harness.trainer import Trainer
-from tests.conftest import DEMOS_DIR
 from tests.test_baselines import assert_resume_equals_an_uninterrupted_run, read_metrics, small_run
 from tests.test_cli import one_line_error, run_cli
 
@@ -438,9 +437,9 @@ def test_resume_equals_an_uninterrupted_run(algo, tmp_path, demos_dir):
     ("sail", "teacher_capacity=0", "teacher_capacity and teacher_max_transitions must be at least 1"),
     ("sail", "reward_max=0", "reward_max must be positive"),
 ])
-def test_bad_parameters_get_a_one_line_error(capsys, tmp_path, algo, setting, needle):
+def test_bad_parameters_get_a_one_line_error(capsys, tmp_path, algo, setting, needle, demos_dir):
     code, _, err = run_cli(capsys, "run", "--algo", algo, "--set", setting, "--out", str(tmp_path / "r"),
-                           "--demos-dir", str(DEMOS_DIR), "--no-progress")
+                           "--demos-dir", str(demos_dir), "--no-progress")
     one_line_error(code, err, needle)
     assert not (tmp_path / "r").exists()
 
