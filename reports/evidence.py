@@ -145,6 +145,7 @@ def comparison_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
     for lo, hi in WINDOWS:
         ma, mb = window_means(a, lo, hi), window_means(b, lo, hi)
         if len(ma) < 2 or len(mb) < 2:
+            lines.append(f"| {window(lo, hi)} | {len(ma)} / {len(mb)} | (statistics need two runs a side) ||||| ")
             continue
         c = compare(ma.to_numpy(), mb.to_numpy())
         lines.append(f"| {window(lo, hi)} | {c['n_a']} / {c['n_b']} | {fmt(c['mean_a'])} | "
