@@ -19,7 +19,7 @@ def resolve_device(name: str) -> torch.device:
         if not torch.cuda.is_available():
             raise HarnessError(
                 f"device {name!r}: this torch ({torch.__version__}) sees no CUDA GPU; use --device cpu, "
-                "or install a CUDA build of torch (README, 'GPU')"
+                "or install a CUDA build of torch (README, Install)"
             )
         if device.index is not None and device.index >= torch.cuda.device_count():
             raise HarnessError(f"device {name!r}: only {torch.cuda.device_count()} CUDA device(s) here")
