@@ -28,6 +28,11 @@ ADMISSION_POLICIES = ("authors", "best_k")  # AuthorsAdmission, BestKAdmission
 BATCH_FIELDS = Batch._fields
 
 
+def transition_bytes(obs_dim: int, act_dim: int) -> int:
+    """Bytes one stored transition takes in a ``ReplayBuffer`` (float32 fields, a bool flag)."""
+    return 4 * (2 * obs_dim + act_dim + 2) + 1
+
+
 class ReplayBuffer:
     """Preallocated transition storage with uniform sampling.
 

@@ -42,3 +42,16 @@ def test_only_takes_a_plus_separator_a_quoted_bar_and_repeated_keys():
     assert parse_only(["task=Hopper-v5,algo=asilfd+redq"]) == expected
     assert parse_only(["task=Hopper-v5,algo=asilfd|redq"]) == expected
     assert parse_only(["task=Hopper-v5", "algo=asilfd", "algo=redq"]) == expected
+
+
+def test_a_trials_memory_reservation_covers_its_full_buffer_twice():
+    from algorithms.buffers import transition_bytes
+    from harness.sweep.grid import expand, load_sweep
+    from harness.sweep.worker import BASE_MEMORY, trial_memory
+
+    sweep = load_sweep("paper_table1")
+    by_task = {t.task: trial_memory(t) for t in expand(sweep, "paper")}
+    assert by_task["Ant-v5"] == BASE_MEMORY + 2 * 1_000_000 * transition_bytes(27, 8)
+    assert by_task["Hopper-v5"] < by_task["Ant-v5"]
+    # BENCHMARKS.md measured 0.86 GiB peak for Ant with a full buffer: the reservation covers it
+    assert by_task["Ant-v5"] > 0.86 * 2**30

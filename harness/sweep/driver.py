@@ -34,6 +34,7 @@ from urllib.parse import urlparse
 
 import ray
 from ray import tune
+from ray.tune.execution.placement_groups import resource_dict_to_pg_factory
 
 from algorithms.base import Demonstrations
 from harness.demos import ensure_demos
@@ -46,7 +47,7 @@ from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, sele
 from harness.sweep.progress import ProgressView
 from harness.sweep.state import read_state
 from harness.sweep.tracking import end_sweep_run, git_commit, start_sweep_run, ui_command
-from harness.sweep.worker import demos_key, run_trial, tune_trial_id
+from harness.sweep.worker import demos_key, run_trial, trial_memory, tune_trial_id
 from harness.tasks import get_task
 
 RAY_DIR = "ray"
@@ -326,8 +327,12 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
     )
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # with verbose=0: Tune prints nothing; ProgressView does
-    trainable = tune.with_resources(tune.with_parameters(run_trial, demo_sets=demo_sets),
-                                    {"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu})
+    def resources(config: dict[str, Any]) -> Any:  # each trial's CPUs, GPUs and memory (trial_memory)
+        trial = Trial.from_dict(config["trial"])
+        return resource_dict_to_pg_factory({"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu,
+                                            "memory": trial_memory(trial)})
+
+    trainable = tune.with_resources(tune.with_parameters(run_trial, demo_sets=demo_sets), resources)
     tuner = tune.Tuner(
         trainable,
         param_space={"trial": tune.grid_search([t.to_dict() for t in pending]), "settings": settings},

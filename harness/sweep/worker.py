@@ -22,10 +22,13 @@ from typing import Any
 from ray import tune
 
 from algorithms.base import Demonstrations
+from algorithms.buffers import transition_bytes
 from harness.files import atomic_write_bytes
+from harness.registry import get_algo
 from harness.rundir import CONFIG_FILE, TRIAL_FILE, trial_dir
 from harness.sweep.grid import Trial
 from harness.sweep.tracking import TrialTracker
+from harness.tasks import get_task
 from harness.trainer import Trainer
 
 TUNE_CHECKPOINT_FILE = "run_checkpoint.json"
@@ -39,6 +42,21 @@ class InjectedFailure(RuntimeError):
 def tune_trial_id(trial: Any) -> str:
     """Our trial id of a Ray Tune trial (its name, folder and progress line)."""
     return trial.config["trial"]["trial_id"]
+
+
+BASE_MEMORY = 600 * 2**20
+"""a training process without its buffers: torch, MuJoCo, networks, B_e's demos and admissions
+(BENCHMARKS.md: 0.55–0.86 GiB peak with a full 1M-transition buffer, Hopper to Ant)"""
+
+
+def trial_memory(trial: Trial) -> int:
+    """Bytes to reserve for a trial on Ray: its sample buffer at full capacity, twice (a
+    checkpoint copies the filled rows), plus ``BASE_MEMORY``. Errs high: a run of fewer steps than
+    the capacity never fills it, but resuming with more steps may."""
+    task = get_task(trial.task)
+    params = get_algo(trial.algo).make_config(task, trial.overrides)
+    capacity = getattr(params, "buffer_capacity", 0)
+    return BASE_MEMORY + 2 * capacity * transition_bytes(task.obs_dim, task.act_dim)
 
 
 def demos_key(trial: Trial) -> str:
