@@ -38,6 +38,8 @@ from harness.registry import get_algo
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
 from harness.tasks import get_task
 
+PROGRESS_EVERY = 500
+"""environment steps between ``on_progress`` calls"""
 
 def first_line(error: Exception) -> str:
     """An exception's message cut to one line (torch's load errors run to several)."""
@@ -82,7 +84,8 @@ class Trainer:
     """Trains one algorithm on one task and keeps its run directory.
 
     ``on_evaluation(row)`` is called after every metrics row, ``on_checkpoint(path, step)``
-    after every checkpoint (the sweep runner reports both to Ray Tune).
+    after every checkpoint, ``on_progress(step)`` every ``PROGRESS_EVERY`` steps (the sweep runner
+    reports all three to Ray Tune; the last keeps its live step column moving).
     """
 
     def __init__(
@@ -93,6 +96,7 @@ class Trainer:
         progress: bool = True,
         on_evaluation: Callable[[dict[str, Any]], None] | None = None,
         on_checkpoint: Callable[[Path, int], None] | None = None,
+        on_progress: Callable[[int], None] | None = None,
     ):
         self.run, self.params, self.run_dir = run, params, Path(run_dir)
         self.task = get_task(run.task)
@@ -100,6 +104,7 @@ class Trainer:
         self.progress = progress
         self.on_evaluation = on_evaluation
         self.on_checkpoint = on_checkpoint
+        self.on_progress = on_progress
         torch.set_num_threads(run.threads)
         # Adam's second moments of tiny gradients become denormal floats, which x86 CPUs handle
         # far slower than normal ones; flushing them to zero made the default step ~4% faster
@@ -211,6 +216,8 @@ class Trainer:
             obs = transition.next_obs
             if self.step % 100 == 0:
                 bar.update(self.step - bar.n)
+            if self.on_progress is not None and self.step % PROGRESS_EVERY == 0:
+                self.on_progress(self.step)
             if not (transition.terminated or truncated):
                 continue
             self.end_episode()

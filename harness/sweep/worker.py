@@ -90,7 +90,11 @@ def run_trial(config: dict[str, Any], demo_sets: dict[str, Demonstrations] | Non
             tune.report({**last, "step": step, "trial_id": trial.trial_id},
                         checkpoint=tune.Checkpoint.from_directory(d))
 
+    def on_progress(step: int) -> None:
+        tune.report({**last, "step": step, "trial_id": trial.trial_id})
+
     callbacks = {"progress": False, "on_evaluation": on_evaluation, "on_checkpoint": on_checkpoint,
+                 "on_progress": on_progress,
                  "demos": (demo_sets or {}).get(demos_key(trial))}
     if (run_dir / CONFIG_FILE).exists():
         trainer = Trainer.resume(run_dir, steps=trial.run.steps, **callbacks)
