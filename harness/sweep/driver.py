@@ -325,7 +325,9 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
         {t.trial_id: (t.run.steps, int(read_status(trial_dir(sweep_dir, t.trial_id))["step"])) for t in pending},
         already_done=done_before, refresh=options.refresh,
     )
-    logging.getLogger("ray.tune").setLevel(logging.ERROR)
+    # A failing trial is shown in the progress table and the closing summary (one line each);
+    # Tune's own ERROR log line with its traceback would repeat it raw on the console.
+    logging.getLogger("ray.tune").setLevel(logging.CRITICAL)
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # with verbose=0: Tune prints nothing; ProgressView does
     def resources(config: dict[str, Any]) -> Any:  # each trial's CPUs, GPUs and memory (trial_memory)
         trial = Trial.from_dict(config["trial"])
