@@ -20,7 +20,7 @@ from harness.config import RunConfig, build, config_text, parse_overrides, read_
 from harness.errors import HarnessError
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
 from harness.tasks import get_task
-from harness.tune import resolve_lambda
+from harness.tuned import resolve_tuned
 
 # name → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -28,7 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "algos": ("harness.algos", "list the algorithms, or every parameter of one (harness algos NAME)"),
     "eval": ("harness.evaluate", "evaluate a run's policy over K seeded episodes; record a video or watch it"),
     "sweep": ("harness.sweep.cli", "run a named grid of trials on Ray Tune (resume with --resume)"),
-    "tune": ("harness.tune", "tune A-SILfD's λ schedule for one task with Optuna"),
+    "tune": ("harness.tune", "tune A-SILfD's λ schedule, ratio or both with Optuna, over seeds and tasks"),
     "report": ("harness.report", "build the PDF report of a sweep or of one or more run directories"),
     "demos": ("harness.demos.cli", "fetch, import, list, show, generate and export demonstration sets"),
 }
@@ -101,8 +101,7 @@ def main_run(args: argparse.Namespace) -> int:
             cli_values["fetch_demos"] = False
         run = build(RunConfig, {**file_values, **cli_values}, where=str(args.config or "options"))
         overrides = {**overrides, **parse_overrides(args.set)}
-        if "lambda" in overrides:  # `--set lambda=tuned`: the λ schedule of `harness tune lambda`
-            overrides = resolve_lambda(overrides, run.task, run.steps)
+        overrides = resolve_tuned(overrides, run.task, run.steps)  # `--set tuned=ratio`, `lambda=tuned`
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
         out = args.out or Path("runs") / run_id

@@ -1,31 +1,41 @@
-"""``harness tune lambda``: tune A-SILfD's λ schedule for one task with Optuna.
+"""``harness tune SPACE``: tune a declared set of A-SILfD parameters with Optuna (the spaces
+and the tuned files: harness/tuned.py).
 
-Search space (``suggest_lambda``): the schedule (step, linear, exponential, cosine, constant),
-λ₀ (log-uniform 0.05–2), and where they apply the floor λ_min (0–50% of λ₀), the step
-schedule's drop ``lambda_decrement`` per interval (log-uniform 0.001–0.1; the interval is the
-authors' 1000 steps scaled to the budget) and the other schedules' ``lambda_horizon``
-(log-uniform, 5–100% of the budget).
+Spaces (``SPACES``): ``lambda`` (``suggest_lambda``): the schedule (step, linear, exponential,
+cosine, constant), λ₀ (log-uniform 0.05–2), and where they apply the floor λ_min (0–50% of λ₀),
+the step schedule's drop ``lambda_decrement`` per interval (log-uniform 0.001–0.1; the interval
+is the authors' 1000 steps scaled to the budget) and the other schedules' ``lambda_horizon``
+(log-uniform, 5–100% of the budget). ``ratio``: B_e's share α of a batch, uniform in [0, 0.75]
+(Figure 6's range). ``lambda+ratio``: both.
 
 Objective: sample efficiency, the area under the normalised evaluation curve divided by its
 length, i.e. the mean over evaluations of ``eval/return_mean / basic reward`` (Table 1's basic
 reward of the task; evaluations are evenly spaced, so this is the AUC to within one interval).
-After every evaluation the running mean is reported to Optuna, and the median pruner stops a
-trial whose running mean falls below the median of earlier trials at the same evaluation.
+A trial trains one run per (task, seed) of ``--task``/``--seeds`` and scores the mean of their
+AUCs. With one run, the running AUC is reported to Optuna after every evaluation and the median
+pruner stops a trial whose running mean falls below the median of earlier trials at the same
+evaluation. With several runs, or with ``--parallel``, a trial reports only its final score and
+is never pruned: a running mean over runs that finish at different times would compare unlike
+things at one "step".
 
-Why Optuna directly and not Ray Tune's OptunaSearch: the trials of one study are sequential
-anyway (TPE learns from the finished ones) and each already uses every core through torch
-threads; Optuna's own pruner sees each intermediate value as it is reported; and the study
-lives in one SQLite file that Optuna reopens as it is. ``--resume`` continues the study: a
-trial that was running when the process died is *continued*, with the same parameters, from
-its run directory's last checkpoint (not re-sampled), then new trials run until ``--trials``
-have finished. One ``harness tune`` process per study at a time.
+Why Optuna directly and not Ray Tune's OptunaSearch: TPE learns from finished trials, so a
+study gains little from many trials at once; Optuna's own pruner sees each intermediate value
+as it is reported; and the study lives in one SQLite file that Optuna reopens as it is.
+``--parallel K`` asks the study for K trials at a time (ask/tell) and trains their runs as Ray
+tasks on the same Ray as sweeps (a private local Ray, or ``--address``). ``--resume`` continues
+the study: a trial that was running when the process died is *continued*, with the same
+parameters, from its run directories' last checkpoints (not re-sampled), then new trials run
+until ``--trials`` have finished. One ``harness tune`` process per study at a time.
 
-The best parameters go to ``tuned/lambda_<task>.yaml`` (``--out``; the directory is
-``$HARNESS_TUNED_DIR`` when set), rewritten after every finished trial. ``harness run --set
-lambda=tuned`` and a sweep's ``params: {asilfd: {lambda: tuned}}`` read it (``resolve_lambda``),
-with its horizons and intervals rescaled from the tuning budget to the run's.
+The best parameters go to ``tuned/<space>_<task>.yaml`` (``--out``; the directory is
+``$HARNESS_TUNED_DIR`` when set; several tasks: ``<space>_<A+B>.yaml``), rewritten after every
+finished trial, and the command prints the ``--set`` and sweep key that read it
+(``how_to_use``): ``lambda=tuned`` for the λ space, ``tuned=<space>`` for any space, or either
+with the file's path. ``resolve_tuned`` replaces that key by the file's parameters, with their
+horizons and intervals rescaled from the tuning budget to the run's.
 
-Layout: ``<storage>/tune_lambda_<task>/optuna.db`` and ``trials/<number>/`` (run directories).
+Layout: ``<storage>/tune_<space>_<task>/optuna.db`` and ``trials/<number>/`` (the run directory
+of a one-run trial; ``trials/<number>/<task>_s<seed>/`` for each run of a larger one).
 """
 
 from __future__ import annotations
@@ -33,101 +43,59 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from algorithms.schedules import SCHEDULES
-from harness import validate
-from harness.config import RunConfig, parse_overrides, read_yaml
-from harness.errors import ConfigError, HarnessError
+from harness.config import RunConfig, parse_overrides
+from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
 from harness.rundir import CONFIG_FILE
 from harness.sweep.budgets import builtin_budget, scale_params
-from harness.tasks import PAPER_STEPS, get_task
+from harness.tasks import get_task
+from harness.tuned import SPACES, TUNED_DIR_ENV, TUNED_KEY, get_space, how_to_use, tuned_file
 
-TUNED_DIR_ENV = "HARNESS_TUNED_DIR"
-TIME_KEYS = ("lambda_interval", "lambda_horizon")
-"""tuned parameters measured in environment steps: rescaled to the run's budget"""
-AUTHORS_INTERVAL = 1000  # the step schedule's interval in the authors' code, at PAPER_STEPS
 STUDY_DB = "optuna.db"
-STUDY_NAME = "lambda"
 
 
-# ---------------------------------------------------------------------- `lambda: tuned`
-def tuned_dir() -> Path:
-    return Path(os.environ.get(TUNED_DIR_ENV, "tuned"))
-
-
-def tuned_file(task: str, directory: Path | None = None) -> Path:
-    return (directory or tuned_dir()) / f"lambda_{task}.yaml"
-
-
-def resolve_lambda(overrides: dict[str, Any], task: str, steps: int) -> dict[str, Any]:
-    """Replace ``lambda: tuned`` (or ``lambda: FILE.yaml``) in ``overrides`` by the tuned λ
-    parameters for ``task``, their step counts rescaled to ``steps``. Parameters given beside
-    it win over the tuned ones."""
-    if "lambda" not in overrides:
-        return overrides
-    spec = overrides["lambda"]
-    rest = {k: v for k, v in overrides.items() if k != "lambda"}
-    if spec == "tuned":
-        path = tuned_file(task)
-    elif isinstance(spec, str) and spec.endswith((".yaml", ".yml")):
-        path = Path(spec)
-    else:
-        raise ConfigError(f"lambda: {spec!r} is neither 'tuned' nor the YAML file of `harness tune lambda`")
-    if not path.is_file():
-        raise ConfigError(f"lambda: {spec}: {path} does not exist; run `harness tune lambda --task {task}` "
-                          f"first (or set ${TUNED_DIR_ENV} to the directory of its file)")
-    data = read_yaml(path)
-    params, tuned_steps = data.get("params"), data.get("steps")
-    if not isinstance(params, dict) or not isinstance(tuned_steps, int) or tuned_steps < 1:
-        raise ConfigError(f"lambda: {path} is not a file of `harness tune lambda` (it needs params and steps)")
-    if data.get("task") != task:
-        raise ConfigError(f"lambda: {path} was tuned for {data.get('task')}, not {task}")
-    unknown = [k for k in params if not k.startswith("lambda_") and k != "lambda0"]
-    if unknown:
-        raise ConfigError(f"lambda: {path}: {unknown[0]!r} is not a λ parameter")
-    resolved = dict(params)
-    for key in TIME_KEYS:
-        if key in resolved:
-            steps_of = validate.integer(resolved[key], f"lambda: {path}: {key}", low=1)
-            resolved[key] = max(1, round(steps_of * steps / tuned_steps))
-    return {**resolved, **rest}
-
-
-# ---------------------------------------------------------------------- the search
-def suggest_lambda(trial: Any, steps: int) -> dict[str, Any]:
-    """One point of the search space, as A-SILfD parameters."""
-    schedule = trial.suggest_categorical("lambda_schedule", SCHEDULES)
-    lambda0 = trial.suggest_float("lambda0", 0.05, 2.0, log=True)
-    params: dict[str, Any] = {"lambda_schedule": schedule, "lambda0": lambda0}
-    if schedule == "constant":
-        params["lambda_min"] = 0.0
-        return params
-    # λ_min as a fraction of λ₀, so that every sampled floor lies below its start
-    params["lambda_min"] = lambda0 * trial.suggest_float("lambda_min_fraction", 0.0, 0.5)
-    if schedule == "step":
-        params["lambda_decrement"] = trial.suggest_float("lambda_decrement", 1e-3, 0.1, log=True)
-        params["lambda_interval"] = max(1, round(AUTHORS_INTERVAL * steps / PAPER_STEPS))
-    else:
-        params["lambda_horizon"] = trial.suggest_int("lambda_horizon", max(1, steps // 20), max(1, steps), log=True)
-    return params
-
-
+# ---------------------------------------------------------------------- one run
 def normalised_auc(returns: list[float], basic_reward: float) -> float:
     """Mean of the normalised evaluation returns: the objective (see the module docstring)."""
     return sum(r / basic_reward for r in returns) / len(returns) if returns else 0.0
 
 
+def train_run(run: RunConfig, overrides: dict[str, Any], run_dir: Path,
+              on_return: Callable[[list[float]], None] | None = None) -> list[float]:
+    """Train one run of a trial (or continue its directory) and return its evaluation returns;
+    ``on_return`` sees the returns so far after each new evaluation."""
+    from harness.trainer import Trainer  # torch: only where a run trains
+
+    returns: list[float] = []
+
+    def on_evaluation(row: dict[str, Any]) -> None:
+        returns.append(float(row["eval/return_mean"]))
+        if on_return is not None:
+            on_return(returns)
+
+    if (run_dir / CONFIG_FILE).exists():
+        trainer = Trainer.resume(run_dir, progress=False, on_evaluation=on_evaluation)
+        returns.extend(float(r["eval/return_mean"]) for r in trainer.metrics.read())
+    else:
+        trainer = Trainer.create(run, overrides, run_dir, progress=False, on_evaluation=on_evaluation)
+    trainer.train()
+    return returns
+
+
 @dataclass
 class TuneOptions:
-    """``harness tune lambda``'s options (as ``SweepOptions`` are ``harness sweep``'s)."""
+    """``harness tune``'s options (as ``SweepOptions`` are ``harness sweep``'s)."""
 
     task: str
-    """task, e.g. Hopper-v5"""
+    """task, e.g. Hopper-v5, or several, comma-separated: a trial trains on each"""
+    space: str = "lambda"
+    """what is tuned: a name of ``SPACES``"""
     trials: int = 20
     """trials to finish (completed or pruned)"""
     budget: str = "short"
@@ -143,57 +111,79 @@ class TuneOptions:
     demos_dir: str | None = None
     """directory of demo sets"""
     seed: int = 10
-    """seed of every trial and of the sampler"""
+    """seed of the sampler, and of every run unless ``seeds`` is given"""
+    seeds: list[int] = field(default_factory=list)
+    """seeds a trial trains each task with (empty: ``[seed]``)"""
     threads: int | None = None
-    """torch threads (None: all cores)"""
+    """torch threads of a run (None: all cores, or 1 with ``parallel`` > 1)"""
+    parallel: int = 1
+    """trials at a time; above 1 their runs are Ray tasks"""
+    address: str | None = None
+    """Ray cluster address for ``parallel`` (None: a private local Ray)"""
     fixed: list[str] = field(default_factory=list)
     """``KEY=VALUE`` A-SILfD parameters fixed for every trial"""
     storage: str = "results"
     """results root"""
     out: str | None = None
-    """where the best parameters go (None: ``tuned_file(task)``)"""
+    """where the best parameters go (None: ``tuned_file(task, space=space)``)"""
     resume: bool = False
     """continue the study in ``storage``"""
 
 
 class Tuning:
-    """One study: its directory, its fixed settings, and the trial runner."""
+    """One study: its directory, its fixed settings, and its runs."""
 
     def __init__(self, options: TuneOptions):
-        # The registry imports torch: `harness run --set lambda=tuned` reads tuned files without it.
+        # The registry imports torch: `harness run --set tuned=...` reads tuned files without it.
         from harness.registry import get_algo
 
-        self.task = get_task(options.task)
+        self.space = get_space(options.space)
+        self.tasks = [get_task(name.strip()) for name in options.task.split(",")]
+        if len({t.env_id for t in self.tasks}) < len(self.tasks):
+            raise HarnessError(f"--task {options.task}: a task is named twice")
+        self.seeds = list(options.seeds) or [options.seed]
+        if len(set(self.seeds)) < len(self.seeds):
+            raise HarnessError(f"--seeds {','.join(map(str, self.seeds))}: a seed is named twice")
+        self.key = "+".join(t.env_id for t in self.tasks)
         budget = builtin_budget(options.budget, options.steps)
         steps = budget.steps
         self.budget_name = options.budget
+        threads = options.threads or (1 if options.parallel > 1 else os.cpu_count() or 1)
         self.run = RunConfig(
-            algo="asilfd", task=self.task.env_id, demos=options.demos,
+            algo="asilfd", task=self.tasks[0].env_id, demos=options.demos,
             demos_dir=str(Path(options.demos_dir).resolve()) if options.demos_dir else None, seed=options.seed,
             steps=steps, eval_every=min(options.eval_every or budget.eval_every, steps),
             eval_episodes=options.eval_episodes or budget.eval_episodes,
-            checkpoint_every=budget.checkpoint_every, threads=options.threads or os.cpu_count() or 1,
+            checkpoint_every=budget.checkpoint_every, threads=threads,
         )
         fixed = parse_overrides(options.fixed)
-        bad = [k for k in fixed if k.startswith("lambda")]
+        bad = [k for k in fixed if self.space.owns(k) or k in (TUNED_KEY, "lambda")]
         if bad:
-            raise HarnessError(f"--set {bad[0]}: the λ parameters are what is tuned")
+            raise HarnessError(f"--set {bad[0]}: the {self.space.name} parameters are what is tuned")
         entry = get_algo("asilfd")
-        self.fixed = {**fixed, **scale_params(entry.make_config(self.task, fixed), budget)}
-        entry.make_config(self.task, self.fixed)  # unknown or invalid --set keys fail here
-        self.dir = Path(options.storage).expanduser().resolve() / f"tune_lambda_{self.task.env_id}"
+        self.fixed: dict[str, dict[str, Any]] = {}
+        for task in self.tasks:
+            self.fixed[task.env_id] = {**fixed, **scale_params(entry.make_config(task, fixed), budget)}
+            entry.make_config(task, self.fixed[task.env_id])  # unknown or invalid --set keys fail here
+        self.dir = Path(options.storage).expanduser().resolve() / f"tune_{self.space.name}_{self.key}"
         self.storage_url = f"sqlite:///{self.dir / STUDY_DB}"
         self.storage: Any = None  # the study's Optuna storage, opened by `study`
-        self.out = Path(options.out) if options.out else tuned_file(self.task.env_id)
-        self.settings = {"task": self.task.env_id, "demos": options.demos, "seed": options.seed,
-                         "budget": options.budget, "steps": steps, "fixed": self.fixed}
+        self.out = Path(options.out) if options.out else tuned_file(self.key, space=self.space.name)
+        self.settings = {"space": self.space.name, "tasks": [t.env_id for t in self.tasks], "seeds": self.seeds,
+                         "demos": options.demos, "seed": options.seed, "budget": options.budget, "steps": steps,
+                         "fixed": self.fixed}
+
+    @property
+    def runs(self) -> list[tuple[str, int]]:
+        """A trial's (task, seed) runs."""
+        return [(task.env_id, seed) for task in self.tasks for seed in self.seeds]
 
     def study(self, resume: bool) -> Any:
         import optuna
 
         exists = (self.dir / STUDY_DB).exists()
         if exists and not resume:
-            raise HarnessError(f"{self.dir} already holds a λ study: continue it with --resume, "
+            raise HarnessError(f"{self.dir} already holds a {self.space.name} study: continue it with --resume, "
                                "or choose another --storage")
         if resume and not exists:
             raise HarnessError(f"nothing to resume: {self.dir / STUDY_DB} does not exist")
@@ -203,7 +193,7 @@ class Tuning:
         try:
             self.storage = optuna.storages.RDBStorage(self.storage_url)
             study = optuna.create_study(
-                study_name=STUDY_NAME, storage=self.storage, direction="maximize", load_if_exists=True,
+                study_name=self.space.name, storage=self.storage, direction="maximize", load_if_exists=True,
                 sampler=optuna.samplers.TPESampler(seed=self.run.seed),
                 pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=1),
             )
@@ -213,46 +203,54 @@ class Tuning:
             raise HarnessError(f"{self.dir / STUDY_DB} is not a readable Optuna study ({reason})") from e
         if stored is None:
             study.set_user_attr("settings", self.settings)
-        elif stored != self.settings:
+            return study
+        if "tasks" not in stored:  # a λ study of one task and one seed, from before spaces
+            stored = {**stored, "space": "lambda", "tasks": [stored.get("task")], "seeds": [stored.get("seed")],
+                      "fixed": {stored.get("task"): stored.get("fixed")}}
+        if stored != {**stored, **self.settings}:
             diff = sorted(k for k in self.settings if stored.get(k) != self.settings[k])
             raise HarnessError(f"{self.dir} was tuned with other settings ({', '.join(diff)}: "
                                f"{[stored.get(k) for k in diff]}); resume with those or use another --storage")
         return study
 
+    def run_of(self, number: int, task: str, seed: int,
+               params: dict[str, Any]) -> tuple[RunConfig, dict[str, Any], Path]:
+        """The config, overrides and directory of trial ``number``'s run on (task, seed)."""
+        run_dir = self.dir / "trials" / str(number)
+        if len(self.runs) > 1:
+            run_dir = run_dir / f"{task}_s{seed}"
+        return replace(self.run, task=task, seed=seed), {**self.fixed[task], **params}, run_dir
+
+    def score(self, returns_of: dict[tuple[str, int], list[float]]) -> float:
+        """A trial's score: the mean over its runs of their normalised AUC."""
+        basic = {t.env_id: t.basic_reward for t in self.tasks}
+        return sum(normalised_auc(r, basic[task]) for (task, _), r in returns_of.items()) / len(returns_of)
+
     def objective(self, trial: Any) -> float:
-        """Train one trial (or continue its run directory) and return its normalised AUC."""
+        """Train one trial's runs here, one after another, and return its score."""
         import optuna
 
-        from harness.trainer import Trainer  # torch: only when a trial trains
-
-        params = suggest_lambda(trial, self.run.steps)
+        params = self.space.suggest(trial, self.run.steps)
         trial.set_user_attr("params", params)
-        run_dir = self.dir / "trials" / str(trial.number)
         reported = set(self.storage.get_trial(self.trial_id(trial.number)).intermediate_values)
-        returns: list[float] = []
+        basic_reward = self.tasks[0].basic_reward
 
-        def on_evaluation(row: dict[str, Any]) -> None:
-            returns.append(float(row["eval/return_mean"]))
+        def report(returns: list[float]) -> None:
             k = len(returns) - 1
             if k in reported:
                 return  # replayed after a resume: Optuna has it
-            trial.report(normalised_auc(returns, self.task.basic_reward), k)
+            trial.report(normalised_auc(returns, basic_reward), k)
             if trial.should_prune():
-                raise optuna.TrialPruned(f"normalised AUC {normalised_auc(returns, self.task.basic_reward):.3f} "
+                raise optuna.TrialPruned(f"normalised AUC {normalised_auc(returns, basic_reward):.3f} "
                                          f"after {len(returns)} evaluations is below the median")
 
-        if (run_dir / CONFIG_FILE).exists():
-            trainer = Trainer.resume(run_dir, progress=False, on_evaluation=on_evaluation)
-            returns.extend(float(r["eval/return_mean"]) for r in trainer.metrics.read())
-        else:
-            trainer = Trainer.create(self.run, {**self.fixed, **params}, run_dir, progress=False,
-                                     on_evaluation=on_evaluation)
-        trainer.train()
-        return normalised_auc(returns, self.task.basic_reward)
+        on_return = report if len(self.runs) == 1 else None  # several runs: no pruning (module docstring)
+        return self.score({(task, seed): train_run(*self.run_of(trial.number, task, seed, params), on_return)
+                           for task, seed in self.runs})
 
     def trial_id(self, number: int) -> int:
         """The storage's id of the study's trial ``number``."""
-        study_id = self.storage.get_study_id_from_name(STUDY_NAME)
+        study_id = self.storage.get_study_id_from_name(self.space.name)
         return self.storage.get_trial_id_from_study_id_trial_number(study_id, number)
 
     def write_best(self, study: Any) -> Path | None:
@@ -264,9 +262,11 @@ class Tuning:
             return None
         best = max(done, key=lambda t: t.value)
         text = yaml.safe_dump({
-            "task": self.task.env_id, "demos": self.run.demos, "seed": self.run.seed,
+            "space": self.space.name, "task": self.key, "tasks": [t.env_id for t in self.tasks],
+            "demos": self.run.demos, "seed": self.run.seed, "seeds": self.seeds,
             "budget": self.budget_name, "steps": self.run.steps,
-            "objective": "mean normalised evaluation return (AUC / steps)", "best_value": float(best.value),
+            "objective": "mean over (task, seed) runs of the mean normalised evaluation return (AUC / steps)",
+            "best_value": float(best.value),
             "best_trial": best.number, "finished_trials": len(done), "study": self.storage_url,
             "written": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "params": best.user_attrs["params"],
@@ -280,19 +280,24 @@ def _short(params: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
 
 
-def tune_lambda(options: TuneOptions) -> int:
+def tune(options: TuneOptions) -> int:
     import optuna
     from optuna.trial import TrialState
 
     tuning = Tuning(options)
     study = tuning.study(options.resume)
     finished = (TrialState.COMPLETE, TrialState.PRUNED)
-    print(f"tuning λ on {tuning.task.env_id}: study {tuning.storage_url}, {tuning.run.steps} steps a trial "
-          f"(budget {tuning.budget_name})", file=sys.stderr)
+    runs = len(tuning.runs)
+    print(f"tuning {tuning.space.name} on {tuning.key}: study {tuning.storage_url}, {runs} run(s) of "
+          f"{tuning.run.steps} steps a trial (budget {tuning.budget_name})", file=sys.stderr)
+
+    def told(trial: optuna.Trial, value: float) -> None:
+        study.tell(trial, value)
+        print(f"  trial {trial.number}: {value:.4f} {_short(trial.user_attrs['params'])}", file=sys.stderr)
+        tuning.write_best(study)
 
     def run_one(trial: optuna.Trial, resumed: bool) -> None:
-        what = "continuing" if resumed else "starting"
-        print(f"  trial {trial.number}: {what}", file=sys.stderr)
+        print(f"  trial {trial.number}: {'continuing' if resumed else 'starting'}", file=sys.stderr)
         try:
             value = tuning.objective(trial)
         except optuna.TrialPruned as e:
@@ -304,18 +309,21 @@ def tune_lambda(options: TuneOptions) -> int:
         except Exception:
             study.tell(trial, state=TrialState.FAIL)
             raise
-        study.tell(trial, value)
-        print(f"  trial {trial.number}: {value:.4f} {_short(trial.user_attrs['params'])}", file=sys.stderr)
-        tuning.write_best(study)
+        told(trial, value)
 
     try:
-        # A trial that was running when the last process died continues from its checkpoint.
-        for frozen in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-            run_one(optuna.Trial(study, tuning.trial_id(frozen.number)), resumed=True)
-        while len(study.get_trials(deepcopy=False, states=finished)) < options.trials:
-            run_one(study.ask(), resumed=False)
+        # A trial that was running when the last process died continues from its checkpoints.
+        resumed = [optuna.Trial(study, tuning.trial_id(frozen.number))
+                   for frozen in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))]
+        if options.parallel > 1:
+            run_parallel(tuning, study, resumed, options, told)
+        else:
+            for trial in resumed:
+                run_one(trial, resumed=True)
+            while len(study.get_trials(deepcopy=False, states=finished)) < options.trials:
+                run_one(study.ask(), resumed=False)
     except KeyboardInterrupt:
-        print(f"\ninterrupted; continue with: harness tune lambda --task {tuning.task.env_id} --resume "
+        print(f"\ninterrupted; continue with: harness tune {tuning.space.name} --task {options.task} --resume "
               f"--storage {options.storage} (and the same options)", file=sys.stderr)
         return 130
     path = tuning.write_best(study)
@@ -324,22 +332,72 @@ def tune_lambda(options: TuneOptions) -> int:
         return 1
     best = study.best_trial
     print(f"best: trial {best.number}, {best.value:.4f}: {_short(best.user_attrs['params'])}\n"
-          f"written to {path}: {how_to_use(path, tuning.task.env_id)}")
+          f"written to {path}: {how_to_use(path, tuning.key, tuning.space.name)}")
     return 0
 
 
-def how_to_use(path: Path, task: str) -> str:
-    """The exact option and sweep key that read a tuned file (``lambda=tuned`` finds only the
-    default location; any other ``--out`` is named by its path)."""
-    spec = "tuned" if Path(path).resolve() == tuned_file(task).resolve() else str(path)
-    return (f"use it with `harness run --task {task} --set lambda={spec}` "
-            f"or a sweep's `params: {{asilfd: {{lambda: {spec}}}}}`")
+def run_parallel(tuning: Tuning, study: Any, resumed: list[Any], options: TuneOptions,
+                 told: Callable[[Any, float], None]) -> None:
+    """Run ``resumed`` (trials that were running when the last process died: their run
+    directories continue) and then new trials until ``options.trials`` have finished. K trials at
+    a time (ask/tell), each (task, seed) run a Ray task with ``threads`` CPUs; trials report only
+    their final score (no pruning, module docstring)."""
+    import ray
+    from optuna.trial import TrialState
+
+    from harness.sweep.driver import SweepOptions, start_ray  # Ray: only with --parallel
+
+    started_here = start_ray(SweepOptions(address=options.address), tuning.run.threads)
+    remote_run = ray.remote(num_cpus=tuning.run.threads)(train_run)
+    in_flight: dict[int, tuple[Any, dict[Any, tuple[str, int]]]] = {}  # trial number → (trial, {ref: run})
+    queue = list(resumed)
+
+    def finished() -> int:
+        return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)))
+
+    try:
+        while True:
+            while len(in_flight) < options.parallel and (queue or finished() + len(in_flight) < options.trials):
+                resuming = bool(queue)
+                trial = queue.pop(0) if queue else study.ask()
+                params = tuning.space.suggest(trial, tuning.run.steps)  # a resumed trial gets its own back
+                trial.set_user_attr("params", params)
+                refs = {remote_run.remote(*tuning.run_of(trial.number, task, seed, params)): (task, seed)
+                        for task, seed in tuning.runs}
+                in_flight[trial.number] = (trial, refs)
+                print(f"  trial {trial.number}: {'continuing' if resuming else 'starting'} on Ray", file=sys.stderr)
+            if not in_flight:
+                return
+            ray.wait([ref for _, refs in in_flight.values() for ref in refs], num_returns=1)
+            for number, (trial, refs) in list(in_flight.items()):
+                if len(ray.wait(list(refs), num_returns=len(refs), timeout=0)[0]) < len(refs):
+                    continue
+                del in_flight[number]
+                try:
+                    returns = {run: ray.get(ref) for ref, run in refs.items()}
+                except ray.exceptions.RayTaskError as e:
+                    study.tell(trial, state=TrialState.FAIL)
+                    lines = str(e.cause if e.cause is not None else e).strip().splitlines()
+                    raise HarnessError(f"trial {number} failed: {lines[-1] if lines else type(e).__name__}") from e
+                told(trial, tuning.score(returns))
+    finally:
+        if started_here:
+            ray.shutdown()
 
 
 # ---------------------------------------------------------------------- the command
+def _seeds(text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers") from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["lambda"], help="what to tune (the λ schedule of A-SILfD)")
-    parser.add_argument("--task", required=True, help="task, e.g. Hopper-v5")
+    parser.add_argument("what", choices=list(SPACES), metavar="SPACE",
+                        help=f"what to tune: {' | '.join(SPACES)} (A-SILfD's λ schedule, B_e's share α, both)")
+    parser.add_argument("--task", "--tasks", dest="task", required=True,
+                        help="task, e.g. Hopper-v5, or several, comma-separated: a trial scores the mean over them")
     parser.add_argument("--trials", type=int, default=20, help="trials to finish (completed or pruned; default 20)")
     parser.add_argument("--budget", default="short", help="budget of each trial: smoke | short | paper (default short)")
     parser.add_argument("--steps", type=int, help="steps of each trial instead of the budget's")
@@ -347,22 +405,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--eval-episodes", type=int, help="episodes per evaluation instead of the budget's")
     parser.add_argument("--demos", default="expert", help="demo set (default expert)")
     parser.add_argument("--demos-dir", help="directory of demo sets")
-    parser.add_argument("--seed", type=int, default=10, help="seed of every trial and of the sampler (default 10)")
-    parser.add_argument("--threads", type=int, help="torch threads (default: all cores)")
+    parser.add_argument("--seed", type=int, default=10, help="seed of the sampler, and of every run without "
+                        "--seeds (default 10)")
+    parser.add_argument("--seeds", type=_seeds, default=[], metavar="S1,S2,...",
+                        help="a trial trains each task with each seed and scores the mean")
+    parser.add_argument("--threads", type=int, help="torch threads of a run (default: all cores; 1 with --parallel)")
+    parser.add_argument("--parallel", type=int, default=1, metavar="K",
+                        help="trials at a time, their runs as Ray tasks (default 1: here, one after another)")
+    parser.add_argument("--address", help="Ray cluster address for --parallel (default: a private local Ray)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a fixed A-SILfD parameter for every trial, repeatable")
     parser.add_argument("--storage", default="results", help="results root (default: results)")
     parser.add_argument("--out", help=f"where the best parameters go (default ${TUNED_DIR_ENV} or tuned/, "
-                        "lambda_<task>.yaml)")
+                        "<space>_<task>.yaml)")
     parser.add_argument("--resume", action="store_true", help="continue the study in --storage")
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.trials < 1:
-        raise HarnessError(f"--trials must be at least 1, got {args.trials}")
+    for name in ("trials", "parallel"):
+        if getattr(args, name) < 1:
+            raise HarnessError(f"--{name} must be at least 1, got {getattr(args, name)}")
     options = TuneOptions(
-        task=args.task, trials=args.trials, budget=args.budget, steps=args.steps, eval_every=args.eval_every,
-        eval_episodes=args.eval_episodes, demos=args.demos, demos_dir=args.demos_dir, seed=args.seed,
-        threads=args.threads, fixed=args.set, storage=args.storage, out=args.out, resume=args.resume,
+        task=args.task, space=args.what, trials=args.trials, budget=args.budget, steps=args.steps,
+        eval_every=args.eval_every, eval_episodes=args.eval_episodes, demos=args.demos, demos_dir=args.demos_dir,
+        seed=args.seed, seeds=args.seeds, threads=args.threads, parallel=args.parallel, address=args.address,
+        fixed=args.set, storage=args.storage, out=args.out, resume=args.resume,
     )
-    return tune_lambda(options)
+    return tune(options)

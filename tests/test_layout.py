@@ -80,7 +80,8 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
         "harness.evaluate": {"harness.registry", "harness.trainer"},  # torch
         "harness.sweep.cli": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
         "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf", "reports.runs"},  # pandas
-        "harness.tune": {"harness.registry", "harness.trainer"},  # torch: tuned-λ files are read without it
+        "harness.tune": {"harness.registry", "harness.trainer",  # torch
+                         "harness.sweep.driver"},  # Ray: only with --parallel
     }
     modules = project_modules()
     for m, path in modules.items():

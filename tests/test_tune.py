@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from harness.errors import ConfigError
-from harness.tune import resolve_lambda, suggest_lambda
+from harness.tuned import resolve_tuned, suggest_lambda
 
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=32", "--set", "start_steps=100"]
 
@@ -24,17 +24,17 @@ def test_lambda_tuned_resolves_and_rescales(tmp_path, monkeypatch):
         "task": "Hopper-v5", "steps": 50_000,
         "params": {"lambda_schedule": "cosine", "lambda0": 0.8, "lambda_min": 0.1, "lambda_horizon": 20_000},
     }))
-    resolved = resolve_lambda({"lambda": "tuned", "ratio": 0.5, "lambda_min": 0.0}, "Hopper-v5", 500_000)
+    resolved = resolve_tuned({"lambda": "tuned", "ratio": 0.5, "lambda_min": 0.0}, "Hopper-v5", 500_000)
     # horizons scale with the budget; parameters given beside `lambda` win
     assert resolved == {"lambda_schedule": "cosine", "lambda0": 0.8, "lambda_min": 0.0,
                         "lambda_horizon": 200_000, "ratio": 0.5}
-    assert resolve_lambda({"ratio": 0.5}, "Hopper-v5", 1000) == {"ratio": 0.5}
+    assert resolve_tuned({"ratio": 0.5}, "Hopper-v5", 1000) == {"ratio": 0.5}
     with pytest.raises(ConfigError, match="lambda_Walker2d-v5.yaml does not exist; run `harness tune lambda"):
-        resolve_lambda({"lambda": "tuned"}, "Walker2d-v5", 1000)
+        resolve_tuned({"lambda": "tuned"}, "Walker2d-v5", 1000)
     with pytest.raises(ConfigError, match="was tuned for Hopper-v5, not Ant-v5"):
-        resolve_lambda({"lambda": str(tmp_path / "lambda_Hopper-v5.yaml")}, "Ant-v5", 1000)
+        resolve_tuned({"lambda": str(tmp_path / "lambda_Hopper-v5.yaml")}, "Ant-v5", 1000)
     with pytest.raises(ConfigError, match="neither 'tuned' nor"):
-        resolve_lambda({"lambda": 0.5}, "Hopper-v5", 1000)
+        resolve_tuned({"lambda": 0.5}, "Hopper-v5", 1000)
 
 
 def test_search_space_is_valid_for_asilfd():
@@ -103,7 +103,7 @@ def test_study_killed_mid_trial_resumes_that_trial(tmp_path, demos_dir):
     assert best["best_value"] == pytest.approx(study.best_value)
     assert best["params"] == study.best_trial.user_attrs["params"]
     # `harness run --set lambda=FILE` takes the tuned schedule, rescaled to its own budget.
-    resolved = resolve_lambda({"lambda": str(out)}, "Hopper-v5", 1200)
+    resolved = resolve_tuned({"lambda": str(out)}, "Hopper-v5", 1200)
     assert resolved["lambda_schedule"] == best["params"]["lambda_schedule"]
     for key in ("lambda_horizon", "lambda_interval"):
         if key in best["params"]:
@@ -112,7 +112,7 @@ def test_study_killed_mid_trial_resumes_that_trial(tmp_path, demos_dir):
 
 
 def test_the_printed_instruction_reads_the_file_where_it_was_written(tmp_path, monkeypatch):
-    from harness.tune import how_to_use, tuned_file
+    from harness.tuned import how_to_use, tuned_file
 
     monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path / "default"))
     content = yaml.safe_dump({"task": "Hopper-v5", "steps": 1000, "params": {"lambda0": 0.7}})
@@ -121,6 +121,6 @@ def test_the_printed_instruction_reads_the_file_where_it_was_written(tmp_path, m
         path.write_text(content)
         hint = how_to_use(path, "Hopper-v5")
         spec = hint.split("--set lambda=")[1].split("`")[0]
-        assert resolve_lambda({"lambda": spec}, "Hopper-v5", 1000) == {"lambda0": 0.7}, hint
+        assert resolve_tuned({"lambda": spec}, "Hopper-v5", 1000) == {"lambda0": 0.7}, hint
         assert f"lambda: {spec}" in hint
     assert "--set lambda=tuned`" in how_to_use(tuned_file("Hopper-v5"), "Hopper-v5")

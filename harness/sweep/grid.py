@@ -22,7 +22,7 @@ from harness.sweep.budgets import Budget, scale_params, with_steps
 from harness.sweep.errors import SweepError
 from harness.sweep.schema import Sweep, Variant, read_sweep_file
 from harness.tasks import get_task
-from harness.tune import resolve_lambda
+from harness.tuned import resolve_tuned
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
             where = f"sweep file {sweep.source}: {algo} on {task}, variant {variant.name}"
             overrides = {**sweep.params.get("all", {}), **sweep.params.get(algo, {}), **variant.params}
             try:
-                overrides = resolve_lambda(overrides, task, budget.steps)
+                overrides = resolve_tuned(overrides, task, budget.steps)
                 params = entry.make_config(get_task(task), overrides)
                 scaled = scale_params(params, budget)
                 if scaled:
