@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -124,3 +125,120 @@ def test_the_printed_instruction_reads_the_file_where_it_was_written(tmp_path, m
         assert resolve_tuned({"lambda": spec}, "Hopper-v5", 1000) == {"lambda0": 0.7}, hint
         assert f"lambda: {spec}" in hint
     assert "--set lambda=tuned`" in how_to_use(tuned_file("Hopper-v5"), "Hopper-v5")
+
+
+def _normalised_auc_of(run_dir, basic_reward: float) -> float:
+    lines = (run_dir / "metrics.csv").read_text().splitlines()
+    column = lines[0].split(",").index("eval/return_mean")
+    returns = [float(line.split(",")[column]) for line in lines[1:]]
+    assert returns, run_dir
+    return sum(r / basic_reward for r in returns) / len(returns)
+
+
+def _dry_run_of(capsys, hint: str, demos_dir) -> str:
+    """Apply the printed command as printed (through the CLI's own parser) with --dry-run."""
+    from harness.cli import main
+
+    command = shlex.split(hint.split("`")[1])
+    assert command[:2] == ["harness", "run"], hint
+    capsys.readouterr()
+    assert main([*command[1:], "--dry-run", "--demos-dir", str(demos_dir)]) == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_ratio_over_two_seeds_scores_their_mean_and_its_instruction_works(tmp_path, monkeypatch, capsys, demos_dir):
+    import optuna
+
+    from harness.cli import main
+
+    monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path / "tuned"))
+    storage = tmp_path / "results"
+    assert main(["tune", "ratio", "--task", "Hopper-v5", "--seeds", "10,20", "--trials", "2", "--budget", "paper",
+                 "--steps", "400", "--eval-every", "200", "--eval-episodes", "1", "--threads", "1",
+                 "--storage", str(storage), "--demos-dir", str(demos_dir), *TINY]) == 0
+    printed = capsys.readouterr().out
+    study_dir = storage / "tune_ratio_Hopper-v5"
+    study = optuna.load_study(study_name="ratio", storage=f"sqlite:///{study_dir / 'optuna.db'}")
+    assert [t.state.name for t in study.trials] == ["COMPLETE", "COMPLETE"]
+    for trial in study.trials:
+        assert 0.0 <= trial.params["ratio"] <= 0.75
+        runs = {seed: study_dir / "trials" / str(trial.number) / f"Hopper-v5_s{seed}" for seed in (10, 20)}
+        for seed, run_dir in runs.items():
+            assert yaml.safe_load((run_dir / "config.yaml").read_text())["run"]["seed"] == seed
+        # the score is the mean over the trial's runs of their normalised AUC
+        assert trial.value == pytest.approx(sum(_normalised_auc_of(d, 3500) for d in runs.values()) / 2)
+        assert trial.intermediate_values == {}  # several runs: no pruning, only the final score
+    best = yaml.safe_load((tmp_path / "tuned" / "ratio_Hopper-v5.yaml").read_text())
+    assert best["space"] == "ratio" and best["seeds"] == [10, 20]
+    assert best["params"] == study.best_trial.user_attrs["params"]
+    hint = printed.splitlines()[-1]
+    assert "--set tuned=ratio`" in hint and "params: {asilfd: {tuned: ratio}}" in hint
+    assert f"  ratio: {best['params']['ratio']}\n" in _dry_run_of(capsys, hint, demos_dir)
+
+
+@pytest.mark.slow
+def test_two_tasks_in_parallel_on_ray_and_the_printed_path_serves_both(tmp_path, capsys, demos_dir):
+    import optuna
+
+    from harness.cli import main
+
+    storage, out = tmp_path / "results", tmp_path / "mine.yaml"
+    assert main(["tune", "lambda+ratio", "--task", "Hopper-v5,Walker2d-v5", "--trials", "2", "--parallel", "2",
+                 "--budget", "paper", "--steps", "400", "--eval-every", "200", "--eval-episodes", "1",
+                 "--storage", str(storage), "--out", str(out), "--demos-dir", str(demos_dir), *TINY]) == 0
+    printed = capsys.readouterr().out
+    study_dir = storage / "tune_lambda+ratio_Hopper-v5+Walker2d-v5"
+    study = optuna.load_study(study_name="lambda+ratio", storage=f"sqlite:///{study_dir / 'optuna.db'}")
+    assert sorted(t.state.name for t in study.trials) == ["COMPLETE", "COMPLETE"]
+    # both trials were asked for before either was told: they ran at once
+    assert max(t.datetime_start for t in study.trials) < min(t.datetime_complete for t in study.trials)
+    for trial in study.trials:
+        runs = [(study_dir / "trials" / str(trial.number) / f"{task}_s10", basic)
+                for task, basic in (("Hopper-v5", 3500), ("Walker2d-v5", 3400))]
+        assert trial.value == pytest.approx(sum(_normalised_auc_of(d, b) for d, b in runs) / 2)
+    best = yaml.safe_load(out.read_text())
+    assert best["tasks"] == ["Hopper-v5", "Walker2d-v5"] and set(best["params"]) >= {"ratio", "lambda0"}
+    hint = printed.splitlines()[-1]
+    assert f"--set tuned={out}`" in hint and "--task Walker2d-v5" in hint
+    config = _dry_run_of(capsys, hint, demos_dir)
+    assert f"  ratio: {best['params']['ratio']}\n" in config and f"  lambda0: {best['params']['lambda0']}\n" in config
+    walker = resolve_tuned({"tuned": str(out)}, "Walker2d-v5", 400)
+    assert walker["ratio"] == best["params"]["ratio"]
+    with pytest.raises(ConfigError, match="was tuned for Hopper-v5\\+Walker2d-v5, not Ant-v5"):
+        resolve_tuned({"tuned": str(out)}, "Ant-v5", 400)
+
+
+def test_tuned_keys_name_their_space_and_refuse_what_is_not_theirs(tmp_path, monkeypatch):
+    from harness.tuned import how_to_use, tuned_file
+
+    monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path))
+    tuned_file("Hopper-v5", space="ratio").write_text(yaml.safe_dump(
+        {"space": "ratio", "tasks": ["Hopper-v5"], "steps": 1000, "params": {"ratio": 0.4}}))
+    assert resolve_tuned({"tuned": "ratio", "hidden": [8]}, "Hopper-v5", 1000) == {"ratio": 0.4, "hidden": [8]}
+    assert resolve_tuned({"tuned": "ratio", "ratio": 0.1}, "Hopper-v5", 1000) == {"ratio": 0.1}  # beside wins
+    assert "--set tuned=ratio`" in how_to_use(tuned_file("Hopper-v5", space="ratio"), "Hopper-v5", "ratio")
+    with pytest.raises(ConfigError, match="is neither a tuning space"):
+        resolve_tuned({"tuned": "gamma"}, "Hopper-v5", 1000)
+    with pytest.raises(ConfigError, match="ratio_Walker2d-v5.yaml does not exist; run `harness tune ratio"):
+        resolve_tuned({"tuned": "ratio"}, "Walker2d-v5", 1000)
+    # a ratio file is not a λ schedule
+    with pytest.raises(ConfigError, match="'ratio' is not a parameter of the lambda space"):
+        resolve_tuned({"lambda": str(tuned_file("Hopper-v5", space="ratio"))}, "Hopper-v5", 1000)
+    # a file claiming the ratio space may hold nothing else
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"space": "ratio", "task": "Hopper-v5", "steps": 1000,
+                                   "params": {"ratio": 0.4, "gamma": 0.9}}))
+    with pytest.raises(ConfigError, match="'gamma' is not a parameter of the ratio space"):
+        resolve_tuned({"tuned": str(bad)}, "Hopper-v5", 1000)
+
+
+def test_tune_refuses_fixing_what_it_tunes_and_repeated_seeds(tmp_path, capsys):
+    from harness.cli import main
+
+    for args, needle in ((["ratio", "--set", "ratio=0.5"], "--set ratio: the ratio parameters are what is tuned"),
+                         (["lambda+ratio", "--set", "lambda0=1"], "--set lambda0: the lambda+ratio parameters"),
+                         (["ratio", "--seeds", "10,10"], "--seeds 10,10: a seed is named twice"),
+                         (["ratio", "--parallel", "0"], "--parallel must be at least 1")):
+        assert main(["tune", *args, "--task", "Hopper-v5", "--storage", str(tmp_path)]) == 2
+        assert needle in capsys.readouterr().err
