@@ -11,7 +11,7 @@ seeds × variants, with per-algorithm parameters, step budgets and the resources
     seeds: [10, 20, 30]
     params:                         # parameter overrides: `all` algorithms, or one by name
       all: {hidden: [256, 256]}
-      asilfd: {lambda: tuned}       # `lambda: tuned`: the λ schedule of `harness tune lambda`
+      asilfd: {lambda: tuned}       # the λ schedule of `harness tune lambda` (`tuned: SPACE`: any space's)
     variants:                       # named override sets; one shorthand key → one variant a value:
       ratio: [0, 0.25, 0.5, 0.75]   #   ratio=0, ratio=0.25, ... (several keys: their product)
     # or explicitly:  variants: [{name: no_constraint, params: {constraint: false},
