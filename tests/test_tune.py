@@ -13,7 +13,7 @@ import time
 import pytest
 import yaml
 
-from harness.errors import ConfigError
+from harness.errors import ConfigError, HarnessError
 from harness.tuned import resolve_tuned, suggest_lambda
 
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=32", "--set", "start_steps=100"]
@@ -242,3 +242,39 @@ def test_tune_refuses_fixing_what_it_tunes_and_repeated_seeds(tmp_path, capsys):
                          (["ratio", "--parallel", "0"], "--parallel must be at least 1")):
         assert main(["tune", *args, "--task", "Hopper-v5", "--storage", str(tmp_path)]) == 2
         assert needle in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_parallel_resume_continues_a_running_trial_with_its_parameters(tmp_path, demos_dir):
+    from harness.cli import main
+    from harness.tune import TuneOptions, Tuning
+
+    common = ["--task", "Hopper-v5", "--seeds", "10,20", "--trials", "2", "--parallel", "2", "--budget", "paper",
+              "--steps", "400", "--eval-every", "200", "--eval-episodes", "1", "--storage", str(tmp_path / "results"),
+              "--out", str(tmp_path / "ratio.yaml"), "--demos-dir", str(demos_dir), *TINY]
+    tuning = Tuning(TuneOptions(task="Hopper-v5", space="ratio", seeds=[10, 20], budget="paper", steps=400,
+                                eval_every=200, eval_episodes=1, threads=1, parallel=2,
+                                storage=str(tmp_path / "results"), demos_dir=str(demos_dir), fixed=TINY[1::2]))
+    study = tuning.study(resume=False)
+    running = study.ask()  # as a killed process leaves it: asked, sampled, never told
+    params = tuning.space.suggest(running, tuning.run.steps)
+    assert main(["tune", "ratio", *common, "--resume"]) == 0
+    trials = study.trials
+    assert [t.state.name for t in trials] == ["COMPLETE", "COMPLETE"]
+    assert trials[0].params == running.params and trials[0].user_attrs["params"] == params
+
+
+def test_a_lambda_study_from_before_spaces_resumes(tmp_path):
+    import optuna
+
+    from harness.tune import TuneOptions, Tuning
+
+    tuning = Tuning(TuneOptions(task="Hopper-v5", storage=str(tmp_path)))
+    tuning.dir.mkdir(parents=True)
+    old = optuna.create_study(study_name="lambda", storage=tuning.storage_url, direction="maximize")
+    legacy = {k: tuning.settings[k] for k in ("demos", "seed", "budget", "steps")}
+    old.set_user_attr("settings", {**legacy, "task": "Hopper-v5", "fixed": tuning.fixed["Hopper-v5"]})
+    assert tuning.study(resume=True).study_name == "lambda"
+    other = Tuning(TuneOptions(task="Hopper-v5", seeds=[10, 20], storage=str(tmp_path)))
+    with pytest.raises(HarnessError, match=r"was tuned with other settings \(seeds: \[\[10\]\]\)"):
+        other.study(resume=True)
