@@ -86,32 +86,34 @@ def window_means(frame: pd.DataFrame, lo: int, hi: int) -> pd.Series:
     return inside.groupby("run")["return"].mean()
 
 
+def mean_difference(resampled: Sequence[np.ndarray]) -> np.ndarray:
+    """mean(a) − mean(b) of each resample of the two groups ``[a, b]``."""
+    a, b = resampled
+    return a.mean(axis=1) - b.mean(axis=1)
+
+
 def compare(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int = 0) -> dict[str, float]:
     """Group a against group b: means, the bootstrap 95% interval of mean(a) − mean(b) (runs
-    resampled within each group), the two-sided Mann-Whitney U p-value and P(a > b)."""
+    resampled within each group: ``reports.stats``' stratified bootstrap with the groups as
+    strata), the two-sided Mann-Whitney U p-value and P(a > b)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    rng = np.random.default_rng(seed)
-    boot = (a[rng.integers(0, len(a), (reps, len(a)))].mean(1)
-            - b[rng.integers(0, len(b), (reps, len(b)))].mean(1))
-    lo, hi = np.percentile(boot, [2.5, 97.5])
+    diff, lo, hi = interval_estimate([a, b], mean_difference, reps=reps, seed=seed)
     p_improve, p_lo, p_hi = probability_of_improvement([a], [b])
     return {"n_a": len(a), "n_b": len(b), "mean_a": a.mean(), "mean_b": b.mean(),
-            "diff": a.mean() - b.mean(), "diff_lo": lo, "diff_hi": hi,
+            "diff": diff, "diff_lo": lo, "diff_hi": hi,
             "p_mannwhitney": mannwhitneyu(a, b, alternative="two-sided").pvalue,
             "p_improve": p_improve, "p_improve_lo": p_lo, "p_improve_hi": p_hi}
 
 
 def curve(frame: pd.DataFrame, reps: int = REPS, seed: int = 0) -> pd.DataFrame:
-    """Mean evaluation return across runs at each grid step, with a bootstrap 95% interval.
-    A run with several points in one grid cell contributes their mean."""
+    """Mean evaluation return across runs at each grid step, with a bootstrap 95% interval
+    (``reports.stats.interval_estimate``). A run with several points in one grid cell contributes
+    their mean."""
     binned = frame.assign(x=(frame["step"] // GRID) * GRID).groupby(["x", "run"])["return"].mean()
     rows = []
-    rng = np.random.default_rng(seed)
     for x, values in binned.groupby(level="x"):
-        v = values.to_numpy()
-        boot = v[rng.integers(0, len(v), (reps, len(v)))].mean(1)
-        lo, hi = np.percentile(boot, [2.5, 97.5])
-        rows.append({"x": int(x), "runs": len(v), "mean": v.mean(), "lo": lo, "hi": hi})
+        mean, lo, hi = interval_estimate([values.to_numpy()], mean_of, reps=reps, seed=seed)
+        rows.append({"x": int(x), "runs": len(values), "mean": mean, "lo": lo, "hi": hi})
     return pd.DataFrame(rows)
 
 
