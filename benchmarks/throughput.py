@@ -25,7 +25,6 @@ import argparse
 import itertools
 import statistics
 import time
-from dataclasses import replace
 
 import numpy as np
 import torch
@@ -34,8 +33,7 @@ from torch import nn
 from algorithms.networks import CriticEnsemble, mlp
 from algorithms.precision import PRECISIONS
 from harness.demos import load_demos
-from harness.envs import make_env
-from harness.probe import PRETRAIN_FIELDS, OnlineLoop
+from harness.probe import warm_online_loop
 from harness.registry import ALGORITHMS
 from harness.tasks import get_task
 
@@ -110,18 +108,11 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
     torch.set_num_threads(threads)
     torch.set_flush_denormal(True)  # as the trainer does
     task = get_task("Hopper-v5")
-    entry = ALGORITHMS[algo_name]
-    base = entry.make_config(task, {})
-    fields = {f: 0 for f in PRETRAIN_FIELDS if hasattr(base, f)}
-    cfg = replace(entry.make_config(task, {**fields, **overrides}), start_steps=300)
+    params = ALGORITHMS[algo_name].make_config(task, overrides)
+    demos = load_demos("expert", task)
     rates = []
     for repeat in range(repeats):
-        algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=repeat, device=device)
-        if algo.uses_demos:
-            algo.pretrain(load_demos("expert", task))
-        loop = OnlineLoop(algo, make_env(task), seed=repeat, precision=precision, device=device)
-        for _ in range(400):  # past the start steps: every step now acts with the policy
-            loop.step()
+        loop = warm_online_loop(algo_name, task.env_id, params, demos, repeat, precision, device, start_steps=300)
         rates.append(median_rate(loop.step, steps, 1))
     return statistics.median(rates)
 

@@ -24,7 +24,7 @@ from harness.envs import make_env
 from harness.registry import get_algo
 from harness.tasks import get_task
 
-PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps", "offline_steps")
+PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps")
 """config fields that count offline steps before online training"""
 
 
@@ -56,6 +56,24 @@ def timed_rate(fn, count: int) -> float:
     return count / (time.perf_counter() - start)
 
 
+def warm_online_loop(algo_name: str, task_name: str, params: Any, demos: Demonstrations | None, seed: int,
+                     precision: str, device: torch.device, start_steps: int) -> OnlineLoop:
+    """The online loop of ``params`` without its offline phases (demos loaded as pre-training
+    loads them), ``start_steps`` random steps and 100 more behind it: from here every step acts
+    with the policy and trains."""
+    task, entry = get_task(task_name), get_algo(algo_name)
+    env = make_env(task)
+    no_pretrain = {f: 0 for f in PRETRAIN_FIELDS if hasattr(params, f)}
+    algo = entry.cls(task.obs_dim, task.act_dim, float(env.action_space.high[0]),
+                     replace(params, start_steps=start_steps, **no_pretrain), seed, device)
+    if algo.uses_demos:
+        algo.pretrain(demos)
+    loop = OnlineLoop(algo, env, seed, precision, device)
+    for _ in range(start_steps + 100):
+        loop.step()
+    return loop
+
+
 def pretrain_steps(params: Any) -> int:
     return sum(getattr(params, f) for f in PRETRAIN_FIELDS if hasattr(params, f))
 
@@ -78,27 +96,19 @@ def probe(algo_name: str, task_name: str, overrides: dict[str, Any], demos: Demo
     task = get_task(task_name)
     entry = get_algo(algo_name)
     params = entry.make_config(task, overrides)
-    env = make_env(task)
-    limit = float(env.action_space.high[0])
     # Pre-training, shortened to `steps` of each of its phases.
     pretrain_rate = float("nan")
     if pretrain_steps(params) > 0:
         short = {f.name: min(getattr(params, f.name), steps) for f in fields(params) if f.name in PRETRAIN_FIELDS}
-        algo = entry.cls(task.obs_dim, task.act_dim, limit, replace(params, **short), seed, device)
+        algo = entry.cls(task.obs_dim, task.act_dim, task.act_limit, replace(params, **short), seed, device)
         start = time.perf_counter()
         with update_precision(device, precision):
             algo.pretrain(demos)
         pretrain_rate = pretrain_steps(replace(params, **short)) / (time.perf_counter() - start)
     # The online step, past the random start steps so that every step acts with the policy.
-    no_pretrain = {f: 0 for f in PRETRAIN_FIELDS if hasattr(params, f)}
-    warmup = max(params.batch_size, 200) + 1
-    algo = entry.cls(task.obs_dim, task.act_dim, limit, replace(params, start_steps=warmup, **no_pretrain),
-                     seed, device)
-    if algo.uses_demos:
-        algo.pretrain(demos)
-    loop = OnlineLoop(algo, env, seed, precision, device)
-    for _ in range(warmup + 20):
-        loop.step()
+    loop = warm_online_loop(algo_name, task_name, params, demos, seed, precision, device,
+                            start_steps=max(params.batch_size, 200) + 1)
+    algo = loop.algo
     env_rate = timed_rate(loop.step, steps)
     # Evaluation: the deterministic actor and the environment.
     eval_env = make_env(task)
