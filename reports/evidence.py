@@ -30,6 +30,7 @@ import pandas as pd
 import yaml
 from scipy.stats import mannwhitneyu
 
+from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status
 from harness.tasks import TASKS
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
 
@@ -45,9 +46,9 @@ RETURN = "eval/return_mean"
 # ---------------------------------------------------------------------- loading
 def read_run(run_dir: Path) -> pd.DataFrame:
     """One run directory → one row per evaluation, with the run's identity in every row."""
-    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config = yaml.safe_load((run_dir / CONFIG_FILE).read_text())
     run, params = config["run"], config["params"]
-    metrics = pd.read_csv(run_dir / "metrics.csv")
+    metrics = pd.read_csv(run_dir / METRICS_FILE)
     hidden = "×".join(map(str, params.get("hidden", [])))
     return pd.DataFrame({
         "run": run_dir.name, "source": "ours", "algo": run["algo"], "task": run["task"],
@@ -58,13 +59,12 @@ def read_run(run_dir: Path) -> pd.DataFrame:
 
 
 def load_runs(root: Path) -> pd.DataFrame:
-    """Every run directory under ``root`` that has finished (it holds ``actor.pt`` or a
-    ``status.json`` saying finished; a committed copy keeps ``status.json``)."""
+    """Every run directory under ``root`` whose ``status.json`` says finished (a committed copy
+    keeps it beside ``config.yaml`` and ``metrics.csv``)."""
     frames = []
-    for config in sorted(root.rglob("config.yaml")):
+    for config in sorted(root.rglob(CONFIG_FILE)):
         run_dir = config.parent
-        status = run_dir / "status.json"
-        if (run_dir / "metrics.csv").is_file() and status.is_file() and '"finished"' in status.read_text():
+        if (run_dir / METRICS_FILE).is_file() and read_status(run_dir)["status"] == "finished":
             frames.append(read_run(run_dir))
     columns = ["run", "source", "algo", "task", "demos", "seed", "precision", "hidden", "budget", "step", "return"]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
