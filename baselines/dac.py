@@ -20,7 +20,7 @@ flag's input column (the flag is 0 on every real state), so it acts on raw obser
 
 Departures (docs/algorithms.md): the authors' td3dac stores both the terminated transition and
 the absorbing one with done = 1, so its critic never bootstraps into s_a; ours follows the
-paper. The absorbing self-loop's action is 0 (theirs: a random action; it carries no
+paper unless ``absorbing_terminal: true``. The absorbing self-loop's action is 0 (theirs: a random action; it carries no
 information either way). One gradient step per environment step (theirs: 1000 every 1000).
 """
 
@@ -48,6 +48,9 @@ class DACConfig(DiscriminatorConfig, TD3Config):
     """uniformly random actions first, with no updates (td3dac.yml learning_starts)"""
     disc_lr: float = 3e-4
     """discriminator Adam learning rate (the authors': the policy's)"""
+    absorbing_terminal: bool = False
+    """store the transitions into and out of s_a as terminal, as the authors' td3dac does (so the
+    critic never bootstraps into s_a and r_D > 0 rewards survival); False: the paper's Sec. 4.2"""
 
 
 class DAC(AdversarialImitation, TD3):
@@ -73,9 +76,10 @@ class DAC(AdversarialImitation, TD3):
     def observe(self, transition: Transition) -> None:
         t = transition
         next_obs = self.absorbing if t.terminated else self.with_flag(t.next_obs)
-        super().observe(Transition(self.with_flag(t.obs), t.action, t.reward, next_obs, False))
+        absorbing_terminal = t.terminated and self.cfg.absorbing_terminal
+        super().observe(Transition(self.with_flag(t.obs), t.action, t.reward, next_obs, absorbing_terminal))
         if t.terminated:  # the absorbing self-loop; not an environment step
-            self.replay.add(Transition(self.absorbing, self.no_action, 0.0, self.absorbing, False))
+            self.replay.add(Transition(self.absorbing, self.no_action, 0.0, self.absorbing, absorbing_terminal))
 
     def demo_arrays(self, demos: Demonstrations) -> dict[str, np.ndarray]:
         terminated = demos.terminals.astype(bool)
@@ -88,7 +92,7 @@ class DAC(AdversarialImitation, TD3):
             "actions": np.concatenate([demos.actions, np.zeros((n_abs, self.act_dim), np.float32)]),
             "rewards": np.concatenate([demos.rewards, np.zeros(n_abs, np.float32)]),
             "next_obs": np.concatenate([next_obs, loops]),
-            "terminals": np.zeros(len(demos) + n_abs, np.float32),
+            "terminals": np.r_[terminated, np.ones(n_abs, bool)].astype(np.float32) * self.cfg.absorbing_terminal,
             "is_demo": np.ones(len(demos) + n_abs, np.bool_),
         }
 

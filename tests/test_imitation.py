@@ -230,6 +230,21 @@ def test_dac_adds_absorbing_states_to_terminated_demonstrations_only():
     np.testing.assert_allclose(algo.discriminator.obs_mean[:-1].numpy(), demos.obs.mean(0), rtol=1e-5)
 
 
+def test_dac_absorbing_terminal_marks_the_transitions_into_and_out_of_the_absorbing_state_terminal():
+    """The authors' td3dac variant: the same rows as the paper's, the two absorbing ones terminal,
+    so their TD target is r_D alone (no bootstrap into s_a)."""
+    algo = make(DAC, absorbing_terminal=True)
+    s, a = np.zeros(OBS_DIM, np.float32), np.array([0.5, -0.5], np.float32)
+    algo.observe(Transition(s, a, 3.0, s, False))
+    algo.observe(Transition(s, a, 2.0, s, True))
+    assert algo.replay.terminals[:3].tolist() == [0.0, 1.0, 1.0]
+    batch = algo.relabel(_batch(algo, [1, 2]))
+    torch.testing.assert_close(algo.td_target(batch), batch.rewards)
+    algo.pretrain(hand_demos([5.0, 8.0], [7, 10], [True, False]))
+    e = algo.expert
+    assert np.flatnonzero(e.terminals[:18]).tolist() == [6, 17]  # the terminated end and its loop
+
+
 def test_dac_learns_from_the_discriminator_reward_alone():
     algo = make(DAC)
     algo.pretrain(hand_demos([5.0], [50], [False]))
