@@ -90,8 +90,8 @@ def ensemble_update_rate(module: nn.Module, repeats: int) -> float:
     return median_rate(step, 50, repeats)
 
 
-def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int) -> float:
-    """Dense-layer FLOPs of one default training step (batch 256)."""
+def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int, batch: int = BATCH) -> float:
+    """Dense-layer FLOPs of one training step on a mini-batch of ``batch``."""
     def mlp_macs(sizes):
         return sum(i * o for i, o in zip(sizes[:-1], sizes[1:]))
     critic = mlp_macs([OBS + ACT, *hidden, 1])
@@ -100,7 +100,7 @@ def flops_per_step(hidden, n_critics: int, m: int, policy_delay: int) -> float:
     macs += m * critic + actor  # target: M target critics and the target actor
     # Actor update: N critics forward and backward (input grads only), actor fwd + bwd.
     macs += (2 * n_critics * critic + 3 * actor) / policy_delay
-    return 2 * BATCH * macs
+    return 2 * batch * macs
 
 
 def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, threads: int,
@@ -164,7 +164,7 @@ def main() -> None:
         if not hasattr(cfg, "policy_delay"):  # the FLOP model is the TD3-style update's only
             print(f"| {name} | {label} | {precision} | {rate:.1f} | — | — | — |", flush=True)
             continue
-        flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay)
+        flops = flops_per_step(cfg.hidden, cfg.num_critics, cfg.num_target_critics, cfg.policy_delay, cfg.batch_size)
         gflop = flops * cfg.utd / 1e9
         ideal = floors[precision] / gflop
         print(f"| {name} | {label} | {precision} | {rate:.1f} | {gflop:.2f} | {ideal:.0f} | {rate / ideal:.0%} |",
