@@ -12,7 +12,13 @@ of the paper authors' own code (``evidence/reference/``), and writes:
 - **bf16 against fp32** (our A-SILfD, one block per task): the same window statistics per
   precision, and IQM / mean of the normalised return over the last window with stratified-bootstrap
   intervals (``reports.stats``);
-- the learning curves behind both (mean and 95% bootstrap interval across runs at each grid step).
+- **every method on Hopper-v5** (``evidence/baselines/``, beside our float32 A-SILfD of
+  ``evidence/check/``, seeds 10, 20, 30): each method's window means and IQM / mean of the
+  normalised return over the last window; a method is a run directory's name before its task
+  (``dac_abs_terminal_Hopper-v5_expert_s10`` → ``dac_abs_terminal``), so a variant run with
+  ``--set`` gets its own row;
+- the learning curves behind all of them (mean and 95% bootstrap interval across runs at each
+  grid step).
 
 Every number comes from the files; nothing is typed in. Grid steps: each evaluation sits at the
 grid step that scheduled it (``reports.load.grid_step``); the authors' code evaluated on its own
@@ -52,6 +58,7 @@ def read_run(run_dir: Path) -> pd.DataFrame:
     hidden = "×".join(map(str, params.get("hidden", [])))
     return pd.DataFrame({
         "run": run_dir.name, "source": "ours", "algo": run["algo"], "task": run["task"],
+        "method": run_dir.name.split(f"_{run['task']}_")[0],
         "demos": run["demos"], "seed": int(run["seed"]), "precision": run.get("precision", "fp32"),
         "hidden": hidden, "budget": int(run["steps"]),
         "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
@@ -66,7 +73,8 @@ def load_runs(root: Path) -> pd.DataFrame:
         run_dir = config.parent
         if (run_dir / METRICS_FILE).is_file() and read_status(run_dir)["status"] == "finished":
             frames.append(read_run(run_dir))
-    columns = ["run", "source", "algo", "task", "demos", "seed", "precision", "hidden", "budget", "step", "return"]
+    columns = ["run", "source", "algo", "task", "method", "demos", "seed", "precision", "hidden", "budget", "step",
+               "return"]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
 
 
@@ -201,6 +209,35 @@ def precision_block(runs: pd.DataFrame, task: str) -> list[str]:
     return [*lines, "", *curve_table([("bf16", bf16), ("fp32", fp32)]), ""]
 
 
+def normalised_scores(frame: pd.DataFrame, task: str) -> list[np.ndarray]:
+    """Each run's mean return over the last window ÷ the task's basic reward (one stratum)."""
+    lo, hi = WINDOWS[-1]
+    return [window_means(frame, lo, hi).to_numpy() / TASKS[task].basic_reward]
+
+
+def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopper-v5") -> list[str]:
+    """Every method's runs on ``task`` (expert demos, 30k), A-SILfD first."""
+    if methods.empty:
+        return ["Not run yet: no finished run in `evidence/baselines/`.", ""]
+    frame = pd.concat([asilfd.assign(method="asilfd"), methods[methods["task"] == task]], ignore_index=True)
+    lo, hi = WINDOWS[-1]
+    lines = [f"Normalised return = mean evaluation return over {window(lo, hi)} ÷ the basic reward "
+             f"{TASKS[task].basic_reward:g}; IQM and mean over runs with stratified-bootstrap 95% intervals.", "",
+             f"| method | seeds | {window(*WINDOWS[0])} per run | {window(lo, hi)} per run | "
+             "IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|---|---|"]
+    order = ["asilfd", *sorted(set(frame["method"]) - {"asilfd"})]
+    for name in order:
+        runs = frame[frame["method"] == name]
+        seeds = ", ".join(map(str, sorted(runs["seed"].unique())))
+        early, late = window_means(runs, *WINDOWS[0]), window_means(runs, lo, hi)
+        scores = normalised_scores(runs, task)
+        iqm, mean = interval_estimate(scores, iqm_of), interval_estimate(scores, mean_of)
+        lines.append(f"| {name} | {seeds} | {' / '.join(fmt(v) for v in early)} | "
+                     f"{' / '.join(fmt(v) for v in late)} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
+                     f"{mean[0]:.3f} [{mean[1]:.3f}, {mean[2]:.3f}] |")
+    return [*lines, "", *curve_table([(name, frame[frame["method"] == name]) for name in order]), ""]
+
+
 def render(root: Path) -> str:
     runs = load_runs(root / "check")
     reference = load_reference(root)
@@ -221,6 +258,12 @@ def render(root: Path) -> str:
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)
+    baselines = load_runs(root / "baselines")
+    lines += ["## Every method of Figure 4 on Hopper-v5 (expert demos, 30k steps, float32)", "",
+              "Each method at its defaults: `harness run --algo METHOD --task Hopper-v5 --demos expert --steps 30000 "
+              "--threads 1` (a variant adds its `--set`), seeds 10, 20, 30; A-SILfD: the float32 runs above, "
+              "seeds 10, 20, 30. Offline pre-training (AWAC, IQL) is not counted in the steps.", "",
+              *methods_block(baselines, ours[ours["seed"].isin((10, 20, 30))])]
     return "\n".join(lines) + "\n"
 
 

@@ -15,10 +15,10 @@ from reports import evidence
 
 
 def write_run(root: Path, name: str, seed: int, returns: list[float], precision: str = "fp32",
-              task: str = "Hopper-v5", finished: bool = True) -> None:
+              task: str = "Hopper-v5", finished: bool = True, algo: str = "asilfd") -> None:
     run_dir = root / name
     run_dir.mkdir(parents=True)
-    config = {"run": {"algo": "asilfd", "task": task, "demos": "expert", "seed": seed, "steps": 30000,
+    config = {"run": {"algo": algo, "task": task, "demos": "expert", "seed": seed, "steps": 30000,
                       "precision": precision}, "params": {"hidden": [256, 256]}}
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
     steps = [2000 * (i + 1) + 37 for i in range(len(returns))]
@@ -66,3 +66,20 @@ def test_render_reads_only_finished_runs_and_reports_both_comparisons(tmp_path):
     assert "authors 880 / 586 / 427 / 249 / 585 (mean 546)" in text
     assert "authors 1195 / 754 / 789 / 370 / 787 (mean 779)" in text
     assert "### Walker2d-v5\n\nNot run yet." in text
+    assert "no finished run in `evidence/baselines/`" in text
+
+
+def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd_first(tmp_path):
+    (tmp_path / "reference").mkdir()
+    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
+    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    for seed in (10, 20):
+        write_run(tmp_path / "check", f"asilfd_Hopper-v5_expert_fp32_s{seed}", seed, [700.0] * 15)
+        write_run(tmp_path / "baselines", f"dac_Hopper-v5_expert_s{seed}", seed, [35.0] * 15, algo="dac")
+        write_run(tmp_path / "baselines", f"dac_abs_terminal_Hopper-v5_expert_s{seed}", seed, [350.0] * 15,
+                  algo="dac")
+    block = evidence.render(tmp_path).split("## Every method")[1]
+    rows = [line for line in block.splitlines() if line.startswith("| ") and "seeds" not in line
+            and "step" not in line]
+    assert [row.split(" | ")[0] for row in rows[:3]] == ["| asilfd", "| dac", "| dac_abs_terminal"]
+    assert "| dac_abs_terminal | 10, 20 | 350 / 350 | 350 / 350 | 0.100 [0.100, 0.100] |" in block
