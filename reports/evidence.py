@@ -17,6 +17,13 @@ of the paper authors' own code (``evidence/reference/``), and writes:
   normalised return over the last window; a method is a run directory's name before its task
   (``dac_abs_terminal_Hopper-v5_expert_s10`` → ``dac_abs_terminal``), so a variant run with
   ``--set`` gets its own row;
+- **the fidelity sweep** (``evidence/fidelity/``, a sweep directory as ``harness sweep fidelity``
+  writes it, one committed trial at a time), per task: each method's normalised return at 50k
+  and 100k (IQM and mean with stratified-bootstrap 95% intervals), the steps after which its
+  seed-mean curve stays above 1000 / 2000 / 3000 (Table 1's smoothing and rule), the IQM / mean
+  curves every 10k, and for each of the paper's orderings (A-SILfD > REDQ-LfD > REDQ-BC > REDQ)
+  P(A > B) on the runs' average normalised return with its interval and a verdict; the
+  paper-text variant (``evidence/fidelity_paper_text/``) against the default on the steps both ran;
 - the learning curves behind all of them (mean and 95% bootstrap interval across runs at each
   grid step).
 
@@ -29,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,9 +44,13 @@ import pandas as pd
 import yaml
 from scipy.stats import mannwhitneyu
 
+from harness.errors import HarnessError
 from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status
 from harness.tasks import TASKS
+from reports import stats
+from reports.load import FINISHED, SweepResults, load_sweep, ordered
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
+from reports.table1 import format_steps, seed_mean_curve, surpass_step
 
 WINDOWS = ((10_000, 20_000), (20_000, 31_100))
 """step windows (inclusive) over which each run's evaluation returns are averaged; the second
@@ -238,6 +250,123 @@ def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopp
     return [*lines, "", *curve_table([(name, frame[frame["method"] == name]) for name in order]), ""]
 
 
+PAPER_ORDERING = ("asilfd", "redq_lfd", "redq_bc", "redq")
+"""the paper's claimed ranking (Figure 4, Table 1), best first"""
+THRESHOLDS = (1000, 2000, 3000)
+CHECKPOINTS = (50_000, 100_000)
+CURVE_EVERY = 10_000
+
+
+def for_task(results: SweepResults, task: str) -> SweepResults:
+    return replace(results, trials=results.trials[results.trials["task"] == task],
+                   evals=results.evals[results.evals["task"] == task])
+
+
+def estimate_cell(values: np.ndarray, statistic) -> str:
+    if len(values) == 0:
+        return "–"
+    point, lo, hi = interval_estimate([values], statistic)
+    return f"{point:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def verdict(p: float, lo: float, hi: float) -> str:
+    if lo > 0.5:
+        return "holds"
+    if hi < 0.5:
+        return "reversed"
+    return "not resolved"
+
+
+def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
+    """One task of the fidelity sweep: checkpoints, thresholds, orderings, curves."""
+    mine = for_task(results, task)
+    done = mine.trials[mine.trials["status"] == FINISHED]
+    if done.empty:
+        return [f"### {task}", "", "No finished trial yet.", ""]
+    curves = stats.run_curves(mine)
+    methods = ordered(done["method"].unique(), PAPER_ORDERING)
+    basic = TASKS[task].basic_reward
+    head = " | ".join(f"{c // 1000}k IQM | {c // 1000}k mean" for c in CHECKPOINTS)
+    lines = [f"### {task}", "",
+             f"Normalised return = evaluation return ÷ the basic reward {basic:g}; steps: the step after which the "
+             "seed-mean curve (trailing mean of 5 evaluations) stays above the threshold to the end of the "
+             "run (`reports.table1`, Table 1's rule); \"No\" = never within the budget.", "",
+             f"| method | finished runs (seeds) | {head} | " + " | ".join(f"steps to {t}" for t in THRESHOLDS) + " |",
+             "|---|---|" + "---|" * (2 * len(CHECKPOINTS) + len(THRESHOLDS))]
+    for method in methods:
+        ids = done.loc[done["method"] == method, "trial_id"]
+        seeds = ", ".join(str(s) for s in sorted(done.loc[done["method"] == method, "seed"]))
+        cells = []
+        for c in CHECKPOINTS:
+            values = np.array([curves[t].get(c, np.nan) for t in ids], float)
+            values = values[np.isfinite(values)]
+            cells += [estimate_cell(values, iqm_of), estimate_cell(values, mean_of)]
+        mean_curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
+        cells += [format_steps(surpass_step(mean_curve["x"].to_numpy(), mean_curve["mean"].to_numpy(), t))
+                  for t in THRESHOLDS]
+        lines.append(f"| {method} | {len(ids)} ({seeds}) | " + " | ".join(cells) + " |")
+    scores = stats.run_scores(mine)
+    lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
+              "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "
+              "\"holds\" when the interval is above 0.5, \"reversed\" when below, else \"not resolved\".", "",
+              "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | verdict |", "|---|---|---|---|---|---|"]
+    for a, b in zip(PAPER_ORDERING[:-1], PAPER_ORDERING[1:]):
+        sa, sb = (scores.loc[scores["method"] == m, "average"].to_numpy() for m in (a, b))
+        if len(sa) == 0 or len(sb) == 0:
+            lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | | | | not run yet |")
+            continue
+        p, lo, hi = probability_of_improvement([sa], [sb])
+        lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | {sa.mean():.3f} | {sb.mean():.3f} | "
+                     f"{p:.2f} [{lo:.2f}, {hi:.2f}] | {verdict(p, lo, hi)} |")
+    table = stats.curve_table(mine)
+    table = table[table["x"] % CURVE_EVERY == 0]
+    if not table.empty:
+        lines += ["", "Normalised return across finished runs, IQM / mean [95% CI of the mean], every "
+                  f"{CURVE_EVERY // 1000}k (steps every run of the method reached):", "",
+                  "| step | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+        for x in sorted(set(table["x"])):
+            cells = []
+            for method in methods:
+                rows = table[(table["method"] == method) & (table["x"] == x)].set_index("statistic")
+                cells.append("" if rows.empty else
+                             f"{rows.loc['IQM', 'estimate']:.2f} / {rows.loc['Mean', 'estimate']:.2f} "
+                             f"[{rows.loc['Mean', 'ci_low']:.2f}, {rows.loc['Mean', 'ci_high']:.2f}]")
+            lines.append(f"| {x // 1000}k | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def paper_text_block(default: SweepResults | None, paper_text: SweepResults | None) -> list[str]:
+    """The paper-text configuration against the default A-SILfD on Hopper-v5, over the steps both ran."""
+    if paper_text is None or paper_text.trials[paper_text.trials["status"] == FINISHED].empty:
+        return ["No finished trial of `evidence/fidelity_paper_text/` yet.", ""]
+    text = for_task(paper_text, "Hopper-v5")
+    text_done = text.trials[text.trials["status"] == FINISHED]
+    horizon = int(text_done["steps"].min())
+    groups = [("paper text", text.evals[text.evals["trial_id"].isin(text_done["trial_id"])])]
+    if default is not None:
+        hop = for_task(default, "Hopper-v5")
+        done = hop.trials[(hop.trials["status"] == FINISHED) & (hop.trials["method"] == "asilfd")]
+        groups.insert(0, ("default", hop.evals[hop.evals["trial_id"].isin(done["trial_id"])]))
+    windows = [(lo, min(lo + 20_000, horizon)) for lo in range(0, horizon, 20_000)]
+    lines = [f"Mean evaluation return per run over windows of the first {horizon // 1000}k steps (the paper-text "
+             "trials' budget):", "", "| window | " + " | ".join(f"{name} per run (mean)" for name, _ in groups) + " |",
+             "|---|" + "---|" * len(groups)]
+    for lo, hi in windows:
+        cells = []
+        for _, frame in groups:
+            means = frame[frame["step"].between(lo, hi)].groupby("trial_id")["return"].mean()
+            cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
+        lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def optional_sweep(path: Path) -> SweepResults | None:
+    try:
+        return load_sweep(path) if path.is_dir() else None
+    except HarnessError:
+        return None  # committed but no evaluation yet
+
+
 def render(root: Path) -> str:
     runs = load_runs(root / "check")
     reference = load_reference(root)
@@ -264,6 +393,18 @@ def render(root: Path) -> str:
               "--threads 1` (a variant adds its `--set`), seeds 10, 20, 30; A-SILfD: the float32 runs above, "
               "seeds 10, 20, 30. Offline pre-training (AWAC, IQL) is not counted in the steps.", "",
               *methods_block(baselines, ours[ours["seed"].isin((10, 20, 30))])]
+    fidelity = optional_sweep(root / "fidelity")
+    lines += ["## Fidelity sweep: A-SILfD and the REDQ family at 100k steps (`sweeps/fidelity.yaml`)", "",
+              "Hopper-v5 and Walker2d-v5, expert demos, seeds 10, 20, 30, 10 evaluation episodes every 2000 steps; "
+              "run in chunks of whole trials and committed trial by trial (`evidence/README.md`). "
+              "`harness report evidence/fidelity` draws its figures.", ""]
+    if fidelity is None:
+        lines += ["No trial of the fidelity sweep has been committed yet.", ""]
+    else:
+        for task in ("Hopper-v5", "Walker2d-v5"):
+            lines += fidelity_task_block(fidelity, task)
+    lines += ["## The paper-text configuration of A-SILfD (`sweeps/fidelity_paper_text.yaml`)", "",
+              *paper_text_block(fidelity, optional_sweep(root / "fidelity_paper_text"))]
     return "\n".join(lines) + "\n"
 
 
