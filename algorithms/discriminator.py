@@ -37,6 +37,7 @@ from torch import nn
 from algorithms.actor_critic import ActorCritic
 from algorithms.base import Batch, Demonstrations
 from algorithms.buffers import ReplayBuffer
+from algorithms.networks import mlp
 
 STD_EPS = 1e-3  # added to the demos' std, as TD3+BC does: a constant demo feature must not blow up
 
@@ -79,16 +80,6 @@ class DiscriminatorConfig:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
 
 
-def tanh_mlp(sizes: Sequence[int]) -> nn.Sequential:
-    """Linear layers with tanh between them (none after the last): the authors' GAIL networks."""
-    layers: list[nn.Module] = []
-    for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
-        layers.append(nn.Linear(fan_in, fan_out))
-        if i < len(sizes) - 2:
-            layers.append(nn.Tanh())
-    return nn.Sequential(*layers)
-
-
 class Discriminator(nn.Module):
     """f(s, y) → logit of D, y = a (``state_only=False``) or y = s' (``state_only=True``).
 
@@ -99,7 +90,7 @@ class Discriminator(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], state_only: bool):
         super().__init__()
         self.state_only = state_only
-        self.net = tanh_mlp([obs_dim + (obs_dim if state_only else act_dim), *hidden, 1])
+        self.net = mlp([obs_dim + (obs_dim if state_only else act_dim), *hidden, 1], nn.Tanh)
         self.register_buffer("obs_mean", torch.zeros(obs_dim))
         self.register_buffer("obs_std", torch.ones(obs_dim))
 

@@ -16,13 +16,29 @@ import torch
 from torch import nn
 
 
-def mlp(sizes: Sequence[int]) -> nn.Sequential:
-    """Linear layers with ReLU between them (none after the last)."""
+class OutputLinear(nn.Linear):
+    """A network's output layer: computed in float32 also under bf16 autocast.
+
+    bfloat16 keeps 8 significant bits, so a Q-value near 300 could only move in steps of 2,
+    coarser than one environment step's reward, and the TD error would drown in rounding. The
+    output layer costs 1/256 of a 256-wide hidden layer, so it stays in float32; the hidden
+    layers (the cost) run in bf16. Under float32 this is ``nn.Linear`` exactly (same init, same
+    parameter names).
+    """
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        with torch.autocast(x.device.type, enabled=False):
+            return super().forward(x.float())
+
+
+def mlp(sizes: Sequence[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
+    """Linear layers with ``activation`` between them (none after the last, an ``OutputLinear``)."""
     layers: list[nn.Module] = []
     for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
-        layers.append(nn.Linear(fan_in, fan_out))
-        if i < len(sizes) - 2:
-            layers.append(nn.ReLU())
+        last = i == len(sizes) - 2
+        layers.append((OutputLinear if last else nn.Linear)(fan_in, fan_out))
+        if not last:
+            layers.append(activation())
     return nn.Sequential(*layers)
 
 
@@ -35,8 +51,7 @@ class Actor(nn.Module):
         self.act_limit = act_limit
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        # float32 out, also under bf16 autocast: the losses and the acting stay in float32.
-        return self.act_limit * torch.tanh(self.net(obs).float())
+        return self.act_limit * torch.tanh(self.net(obs))  # float32: the output layer's
 
 
 CRITIC_INITS = ("authors", "linear")
@@ -52,8 +67,10 @@ class EnsembleLinear(nn.Module):
     ±1/√in), so that N = 2 reproduces TD3's two ordinary critics.
     """
 
-    def __init__(self, in_features: int, out_features: int, ensemble_size: int, init: str = "authors"):
+    def __init__(self, in_features: int, out_features: int, ensemble_size: int, init: str = "authors",
+                 output: bool = False):
         super().__init__()
+        self.output = output  # float32 under bf16 autocast, as ``OutputLinear``
         if init not in CRITIC_INITS:
             raise ValueError(f"critic init {init!r} is not one of {CRITIC_INITS}")
         self.weight = nn.Parameter(torch.empty(ensemble_size, in_features, out_features))
@@ -80,6 +97,9 @@ class EnsembleLinear(nn.Module):
             weight, bias = weight[members], bias[members]
         if detach:
             weight, bias = weight.detach(), bias.detach()
+        if self.output:
+            with torch.autocast(x.device.type, enabled=False):
+                return torch.baddbmm(bias, x.float(), weight)
         return torch.baddbmm(bias, x, weight)
 
 
@@ -98,7 +118,8 @@ class CriticEnsemble(nn.Module):
         super().__init__()
         sizes = [obs_dim + act_dim, *hidden, 1]
         self.layers = nn.ModuleList(
-            EnsembleLinear(i, o, ensemble_size, init) for i, o in zip(sizes[:-1], sizes[1:])
+            EnsembleLinear(i, o, ensemble_size, init, output=k == len(sizes) - 2)
+            for k, (i, o) in enumerate(zip(sizes[:-1], sizes[1:]))
         )
         self.ensemble_size = ensemble_size
 
@@ -116,7 +137,7 @@ class CriticEnsemble(nn.Module):
             x = layer(x, members, detach_params)
             if i < len(self.layers) - 1:
                 x = torch.relu(x)
-        return x.squeeze(-1).float()  # (E, B), float32 also under bf16 autocast
+        return x.squeeze(-1)  # (E, B), float32 also under bf16 autocast (the output layer's)
 
 
 @torch.no_grad()

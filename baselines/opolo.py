@@ -34,9 +34,11 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from algorithms.base import Batch, Demonstrations
-from algorithms.discriminator import AdversarialImitation, DiscriminatorConfig, tanh_mlp
+from algorithms.discriminator import AdversarialImitation, DiscriminatorConfig
+from algorithms.networks import mlp
 from baselines.td3 import TD3, TD3Config
 
 # opolo.yml: Hopper has its own learning rate, α and β; every other task the defaults.
@@ -99,7 +101,7 @@ class OPOLO(AdversarialImitation, TD3):
     def __init__(self, obs_dim: int, act_dim: int, act_limit: float, cfg: OPOLOConfig, seed: int,
                  device: str | torch.device = "cpu"):
         super().__init__(obs_dim, act_dim, act_limit, cfg, seed, device)
-        self.inverse_model = tanh_mlp([2 * obs_dim, *cfg.idm_hidden, act_dim]).to(self.device)
+        self.inverse_model = mlp([2 * obs_dim, *cfg.idm_hidden, act_dim], nn.Tanh).to(self.device)
         self.idm_optimizer = torch.optim.Adam(self.inverse_model.parameters(), lr=cfg.idm_lr)
         self.dual_coef = 2 * cfg.alpha * (1 - cfg.gamma)
 

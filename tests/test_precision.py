@@ -55,6 +55,26 @@ def test_bf16_update_matches_fp32_on_one_batch_to_bf16_accuracy():
         assert cosine > 0.98, cosine
 
 
+def test_bf16_keeps_the_output_layers_in_float32_so_large_q_values_stay_resolved():
+    """A Q-value near 300 has a bf16 spacing of 2: with a bf16 output layer, 2560 random (s, a)
+    pairs collapse onto one value. The float32 output layer keeps them to float32 accuracy."""
+    task = get_task("Hopper-v5")
+    algo = ASILfD(task.obs_dim, task.act_dim, 1.0, get_algo("asilfd").make_config(task, {}), seed=0)
+    with torch.no_grad():
+        algo.critics.layers[-1].bias += 300.0
+    batch = one_batch(task.obs_dim, task.act_dim, size=256)
+    q32 = algo.critics(batch.obs, batch.actions)
+    with update_precision(CPU, "bf16"):
+        q16 = algo.critics(batch.obs, batch.actions)
+        actions = algo.actor(batch.obs)
+    assert q16.dtype == actions.dtype == torch.float32
+    assert (q16 - q32).abs().max() < 0.01
+    assert q16.unique().numel() > 0.5 * q32.unique().numel() > 1000
+    algo.critics.layers[-1].output = False  # what a bf16 output layer would give
+    with update_precision(CPU, "bf16"):
+        assert algo.critics(batch.obs, batch.actions).unique().numel() < 10
+
+
 def test_fp32_context_changes_nothing():
     task = get_task("Hopper-v5")
     cfg = get_algo("asilfd").make_config(task, {})
