@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.base import Batch
+from algorithms.base import Batch, Metrics
 from algorithms.networks import CRITIC_INITS, Actor, CriticEnsemble, soft_update
 from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
 
@@ -158,15 +158,15 @@ class ActorCritic(OffPolicyAlgorithm):
         """Updates start once B_m holds more than one batch (Algorithm 1, line 9)."""
         return len(self.replay) > self.cfg.batch_size
 
-    def update(self) -> dict[str, float]:
+    def update(self) -> Metrics:
         if not self.ready():
             return {}
-        metrics: dict[str, float] = {}
+        metrics: Metrics = {}
         for _ in range(self.cfg.utd):
             metrics.update(self.train_step(self.sample_batch()))
         return metrics
 
-    def train_step(self, batch: Batch) -> dict[str, float]:
+    def train_step(self, batch: Batch) -> Metrics:
         """One critic update on ``batch`` and, every ``policy_delay``-th, the actor's and the
         targets'. Online learning calls it ``utd`` times per environment step; offline
         pre-training (``pretraining.py``) calls it on demonstration batches."""
@@ -200,16 +200,16 @@ class ActorCritic(OffPolicyAlgorithm):
             # Bootstrap through time-limit truncation; only termination cuts the return.
             return batch.rewards + cfg.gamma * (1.0 - batch.terminals) * q_next_min
 
-    def critic_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def critic_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         y = self.td_target(batch)  # (B,)
         q = self.critics(batch.obs, batch.actions)  # (N, B)
         assert q.shape == (self.cfg.num_critics, len(y)), q.shape
-        return ((q - y) ** 2).mean(), {"losses/q_mean": q.mean().item()}
+        return ((q - y) ** 2).mean(), {"losses/q_mean": q.mean().detach()}
 
-    def update_critics(self, batch: Batch) -> dict[str, float]:
+    def update_critics(self, batch: Batch) -> Metrics:
         critic_loss, metrics = self.critic_loss(batch)
         optimizer_step(self.critic_optimizer, critic_loss)
-        return {"losses/critic": critic_loss.item(), **metrics}
+        return {"losses/critic": critic_loss.detach(), **metrics}
 
     def policy_q(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Q(s, a) as the actor sees it, (B,). Critic parameters get no gradient."""
@@ -218,14 +218,14 @@ class ActorCritic(OffPolicyAlgorithm):
             return self.critics(obs, action, first, detach_params=True)[0]
         return self.critics(obs, action, detach_params=True).mean(dim=0)
 
-    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         q_pi = self.policy_q(batch.obs, self.actor(batch.obs))
         return -q_pi.mean(), {}
 
-    def update_actor(self, batch: Batch) -> dict[str, float]:
+    def update_actor(self, batch: Batch) -> Metrics:
         loss, metrics = self.actor_loss(batch)
         optimizer_step(self.actor_optimizer, loss)
-        return {"losses/actor": loss.item(), **metrics}
+        return {"losses/actor": loss.detach(), **metrics}
 
     # ----------------------------------------------------------------- state
     def modules(self) -> dict[str, Any]:

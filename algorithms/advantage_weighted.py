@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.base import Batch
+from algorithms.base import Batch, Metrics
 from algorithms.networks import CRITIC_INITS, CriticEnsemble, soft_update
 from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
 from algorithms.stochastic import TanhGaussianActor, weighted_log_likelihood_loss
@@ -130,12 +130,12 @@ class AdvantageWeighted(OffPolicyAlgorithm):
         return action[0].cpu().numpy()
 
     # ----------------------------------------------------------------- learning
-    def update(self) -> dict[str, float]:
+    def update(self) -> Metrics:
         if len(self.replay) <= self.cfg.batch_size:
             return {}
         return self.train_step(self.sample_batch())
 
-    def train_step(self, batch: Batch) -> dict[str, float]:
+    def train_step(self, batch: Batch) -> Metrics:
         """One update of every network on ``batch`` (online: one per environment step; offline
         pre-training calls it on demonstration batches)."""
         metrics = self.update_value(batch)
@@ -145,7 +145,7 @@ class AdvantageWeighted(OffPolicyAlgorithm):
         self.updates += 1
         return metrics
 
-    def update_value(self, batch: Batch) -> dict[str, float]:
+    def update_value(self, batch: Batch) -> Metrics:
         """A value network's step before the others (IQL's V); none by default."""
         return {}
 
@@ -161,29 +161,29 @@ class AdvantageWeighted(OffPolicyAlgorithm):
     def weights(self, advantage: torch.Tensor) -> torch.Tensor:
         """w = f(A), (B,)."""
 
-    def update_critics(self, batch: Batch) -> dict[str, float]:
+    def update_critics(self, batch: Batch) -> Metrics:
         y = self.td_target(batch)  # (B,)
         q = self.critics(batch.obs, batch.actions)  # (N, B)
         assert q.shape == (self.cfg.num_critics, len(y)), q.shape
         critic_loss = ((q - y) ** 2).mean()
         optimizer_step(self.critic_optimizer, critic_loss)
-        return {"losses/critic": critic_loss.item(), "losses/q_mean": q.mean().item()}
+        return {"losses/critic": critic_loss.detach(), "losses/q_mean": q.mean().detach()}
 
-    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         advantage = self.advantage(batch)  # (B,)
         w = self.weights(advantage)  # (B,)
         log_prob = self.actor.log_prob(batch.obs, batch.actions)  # (B,)
         loss = weighted_log_likelihood_loss(log_prob, w)
         return loss, {
-            "losses/advantage": advantage.mean().item(),
-            "losses/weight_max": w.max().item(),
-            "losses/log_prob": log_prob.mean().item(),
+            "losses/advantage": advantage.mean().detach(),
+            "losses/weight_max": w.max().detach(),
+            "losses/log_prob": log_prob.mean().detach(),
         }
 
-    def update_actor(self, batch: Batch) -> dict[str, float]:
+    def update_actor(self, batch: Batch) -> Metrics:
         loss, metrics = self.actor_loss(batch)
         optimizer_step(self.actor_optimizer, loss)
-        return {"losses/actor": loss.item(), **metrics}
+        return {"losses/actor": loss.detach(), **metrics}
 
     # ----------------------------------------------------------------- state
     def modules(self) -> dict[str, Any]:

@@ -30,14 +30,14 @@ from typing import Any
 import torch
 
 from algorithms.actor_critic import ActorCritic, ActorCriticConfig, normalised_q_bc_loss
-from algorithms.base import Batch, Demonstrations, Transition
+from algorithms.base import Batch, Demonstrations, Metrics, Transition
 from algorithms.buffers import ExperienceBuffer, ExperienceBufferConfig, TrajectoryBuffer, to_batch
 from algorithms.schedules import LambdaConfig, LambdaSchedule
 
 POLICY_LOSSES = ("normalised", "raw")
 
 # The authors' per-task settings: λ floor and the fixed admission threshold r_max·T/scale.
-AUTHORS_TASK_DEFAULTS: dict[str, dict[str, float]] = {
+AUTHORS_TASK_DEFAULTS: dict[str, Metrics] = {
     "Hopper": {"lambda_min": 0.2, "be_return_threshold": 6.918 * 1000 / 4},
     "Walker2d": {"lambda_min": 0.1, "be_return_threshold": 10.271 * 1000 / 3},
     "HalfCheetah": {"lambda_min": 0.0, "be_return_threshold": 15.743 * 1000 / 5},
@@ -92,7 +92,7 @@ class ASILfD(ActorCritic):
     def lam(self) -> float:
         return self.lambda_schedule(self.env_steps)
 
-    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+    def pretrain(self, demos: Demonstrations | None) -> Metrics:
         if demos is not None:
             self.experience.add_demonstrations(demos)
         return {}
@@ -122,7 +122,7 @@ class ASILfD(ActorCritic):
             parts.insert(0, self.experience.storage.gather(idx_e))
         return to_batch(parts, self.device)
 
-    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         pi = self.actor(batch.obs)  # (B, act_dim)
         q_pi = self.policy_q(batch.obs, pi)  # (B,) mean of the N critics
         lam = self.lam
@@ -132,9 +132,9 @@ class ASILfD(ActorCritic):
             assert pi.shape == batch.actions.shape and q_pi.shape == (len(pi),)
             bc_term = ((pi - batch.actions) ** 2).sum(dim=-1).mean()
             loss = -q_pi.mean() + lam * bc_term
-        return loss, {"losses/bc": bc_term.item()}
+        return loss, {"losses/bc": bc_term.detach()}
 
-    def stats(self) -> dict[str, float]:
+    def stats(self) -> Metrics:
         be = self.experience
         return {
             **super().stats(),

@@ -111,23 +111,36 @@ class Demonstrations:
         )
 
 
+Metrics = dict[str, "float | torch.Tensor"]
+"""Named values of an update or a phase. A loss is a 0-dim tensor still on its device: reading it
+(``.item()``) every update would stall a GPU until the update finished; ``RunningMeans`` sums it
+there and reads it once per evaluation."""
+
+
 class RunningMeans:
     """Means of metrics that arrive one value at a time (losses between two evaluations, the
-    updates of a pre-training phase); ``sums`` and ``counts`` are plain dicts for checkpoints."""
+    updates of a pre-training phase). A tensor is summed on its device in float64 — the same
+    arithmetic as summing its ``.item()`` values — and read only by ``means`` and ``plain_sums``."""
 
     def __init__(self, sums: dict[str, float] | None = None, counts: dict[str, int] | None = None):
-        self.sums: dict[str, float] = dict(sums or {})
+        self.sums: dict[str, float | torch.Tensor] = dict(sums or {})
         self.counts: dict[str, int] = dict(counts or {})
 
-    def add(self, metrics: dict[str, float], strip_prefix: str = "") -> None:
+    def add(self, metrics: Metrics, strip_prefix: str = "") -> None:
         for key, value in metrics.items():
             name = key.removeprefix(strip_prefix)
+            if isinstance(value, torch.Tensor):
+                value = value.detach().double()
             self.sums[name] = self.sums.get(name, 0.0) + value
             self.counts[name] = self.counts.get(name, 0) + 1
 
+    def plain_sums(self) -> dict[str, float]:
+        """The sums as floats, for a checkpoint."""
+        return {k: float(v) for k, v in self.sums.items()}
+
     def means(self) -> dict[str, float]:
         """Each metric's mean, by name."""
-        return {k: self.sums[k] / self.counts[k] for k in sorted(self.sums)}
+        return {k: float(self.sums[k]) / self.counts[k] for k in sorted(self.sums)}
 
 
 class Algorithm(ABC):
@@ -142,7 +155,7 @@ class Algorithm(ABC):
     uses_demos: bool = False
 
     @abstractmethod
-    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+    def pretrain(self, demos: Demonstrations | None) -> Metrics:
         """The offline phase; returns summary metrics (empty for methods without one)."""
 
     @abstractmethod
@@ -159,11 +172,11 @@ class Algorithm(ABC):
         """Called after the last transition of an episode has been observed."""
 
     @abstractmethod
-    def update(self) -> dict[str, float]:
+    def update(self) -> Metrics:
         """The gradient steps that follow one environment step; returns loss metrics."""
 
     @abstractmethod
-    def stats(self) -> dict[str, float]:
+    def stats(self) -> Metrics:
         """Current state worth logging at an evaluation (λ, buffer sizes, ...)."""
 
     @abstractmethod

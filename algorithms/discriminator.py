@@ -35,7 +35,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from algorithms.actor_critic import ActorCritic
-from algorithms.base import Batch, Demonstrations
+from algorithms.base import Batch, Demonstrations, Metrics
 from algorithms.buffers import ReplayBuffer
 from algorithms.networks import mlp
 
@@ -128,7 +128,7 @@ def bernoulli_entropy(logits: torch.Tensor) -> torch.Tensor:
 
 
 def discriminator_loss(disc: Discriminator, x_expert: torch.Tensor, x_policy: torch.Tensor, u: torch.Tensor,
-                       grad_penalty: float, entropy: float) -> tuple[torch.Tensor, dict[str, float]]:
+                       grad_penalty: float, entropy: float) -> tuple[torch.Tensor, Metrics]:
     """L_D of the module docstring, and its terms."""
     logit_e, logit_p = disc(x_expert), disc(x_policy)  # (B,), (B,)
     expert_loss = F.binary_cross_entropy_with_logits(logit_e, torch.ones_like(logit_e))
@@ -137,10 +137,10 @@ def discriminator_loss(disc: Discriminator, x_expert: torch.Tensor, x_policy: to
     gp = gradient_penalty(disc, x_expert, x_policy, u)
     loss = expert_loss + policy_loss - entropy * h + grad_penalty * gp
     return loss, {
-        "losses/disc": loss.item(),
-        "losses/disc_gp": gp.item(),
-        "charts/disc_expert_acc": (logit_e > 0).float().mean().item(),
-        "charts/disc_policy_acc": (logit_p < 0).float().mean().item(),
+        "losses/disc": loss.detach(),
+        "losses/disc_gp": gp.detach(),
+        "charts/disc_expert_acc": (logit_e > 0).float().mean(),
+        "charts/disc_policy_acc": (logit_p < 0).float().mean(),
     }
 
 
@@ -195,26 +195,26 @@ class AdversarialImitation(ActorCritic):
         """Mean and std that standardise the discriminator's observations."""
         return obs.mean(0), obs.std(0) + STD_EPS
 
-    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+    def pretrain(self, demos: Demonstrations | None) -> Metrics:
         data = self.demo_arrays(self.require_demos(demos))
         self.expert = demo_buffer(self.obs_dim, self.act_dim, data)
         self.discriminator.set_obs_stats(*self.obs_stats(data["obs"]))
         return {"demo_transitions": float(len(self.expert))}
 
     # ----------------------------------------------------------------- the discriminator
-    def update(self) -> dict[str, float]:
+    def update(self) -> Metrics:
         if not self.ready():
             return {}
-        metrics: dict[str, float] = {}
+        metrics: Metrics = {}
         if self.learning_steps % self.cfg.disc_every == 0:
             metrics.update(self.train_discriminator())
         self.learning_steps += 1
         return {**metrics, **super().update()}
 
-    def train_discriminator(self) -> dict[str, float]:
+    def train_discriminator(self) -> Metrics:
         """``disc_steps`` updates of D on b demonstrated and b replay inputs; the last one's metrics."""
         b = self.cfg.batch_size
-        metrics: dict[str, float] = {}
+        metrics: Metrics = {}
         for _ in range(self.cfg.disc_steps):
             expert = self.expert_buffer()
             x_e = self.disc_inputs(expert.gather(expert.sample_indices(self.rng, b)))
@@ -247,7 +247,7 @@ class AdversarialImitation(ActorCritic):
         return self.relabel(super().sample_batch())
 
     # ----------------------------------------------------------------- state
-    def stats(self) -> dict[str, float]:
+    def stats(self) -> Metrics:
         return {**super().stats(), "buffer/size_expert": float(len(self.expert_buffer())),
                 "charts/disc_updates": float(self.disc_updates)}
 

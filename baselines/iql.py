@@ -30,7 +30,7 @@ from typing import Any
 import torch
 
 from algorithms.advantage_weighted import AdvantageWeighted, AdvantageWeightedConfig
-from algorithms.base import Batch
+from algorithms.base import Batch, Metrics
 from algorithms.off_policy import optimizer_step
 from algorithms.pretraining import DemoReplayPretraining, DemoReplayPretrainingConfig
 from algorithms.stochastic import ValueNetwork
@@ -80,13 +80,13 @@ class IQL(DemoReplayPretraining, AdvantageWeighted):
         with torch.no_grad():
             return self.critics_target(batch.obs, batch.actions).min(dim=0).values
 
-    def update_value(self, batch: Batch) -> dict[str, float]:
+    def update_value(self, batch: Batch) -> Metrics:
         v = self.value(batch.obs)  # (B,)
         u = self.target_q(batch) - v
         assert u.shape == (len(batch.obs),), u.shape
         value_loss = expectile_loss(u, self.cfg.expectile)
         optimizer_step(self.value_optimizer, value_loss)
-        return {"losses/value": value_loss.item(), "losses/v_mean": v.mean().item()}
+        return {"losses/value": value_loss.detach(), "losses/v_mean": v.mean().detach()}
 
     def td_target(self, batch: Batch) -> torch.Tensor:
         with torch.no_grad():

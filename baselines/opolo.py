@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from algorithms.base import Batch, Demonstrations
+from algorithms.base import Batch, Demonstrations, Metrics
 from algorithms.discriminator import AdversarialImitation, DiscriminatorConfig
 from algorithms.networks import mlp
 from baselines.td3 import TD3, TD3Config
@@ -116,14 +116,14 @@ class OPOLO(AdversarialImitation, TD3):
         return self.inverse_model(self.discriminator.inputs(obs, None, next_obs))
 
     # ----------------------------------------------------------------- inverse dynamics model
-    def update(self) -> dict[str, float]:
-        metrics: dict[str, float] = {}
+    def update(self) -> Metrics:
+        metrics: Metrics = {}
         if self.ready() and self.learning_steps % self.cfg.idm_every == 0:
             steps = self.cfg.idm_pretrain_steps if self.learning_steps == 0 else self.cfg.idm_steps
             metrics = self.train_inverse_model(steps)
         return {**metrics, **super().update()}
 
-    def train_inverse_model(self, steps: int) -> dict[str, float]:
+    def train_inverse_model(self, steps: int) -> Metrics:
         loss = torch.zeros(())
         for _ in range(steps):
             rows = self.replay.gather(self.replay.sample_indices(self.rng, self.cfg.batch_size))
@@ -136,7 +136,7 @@ class OPOLO(AdversarialImitation, TD3):
             self.idm_optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.idm_optimizer.step()
-        return {"losses/inverse_model": loss.item()} if steps else {}
+        return {"losses/inverse_model": loss.detach()} if steps else {}
 
     # ----------------------------------------------------------------- the dual objective
     def initial_value(self, obs: torch.Tensor, pi: torch.Tensor, detach_critics: bool) -> torch.Tensor:
@@ -144,21 +144,21 @@ class OPOLO(AdversarialImitation, TD3):
         q = self.critics(obs, pi, detach_params=detach_critics)  # (N, B)
         return self.dual_coef * q.min(dim=0).values.mean()
 
-    def critic_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def critic_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         td_loss, metrics = super().critic_loss(batch)
         with torch.no_grad():
             pi = self.actor(batch.obs)
         dual = self.initial_value(batch.obs, pi, detach_critics=False)
-        return td_loss + dual, {**metrics, "losses/critic_td": td_loss.item(), "losses/dual_init": dual.item()}
+        return td_loss + dual, {**metrics, "losses/critic_td": td_loss.detach(), "losses/dual_init": dual.detach()}
 
-    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         dual = self.initial_value(batch.obs, self.actor(batch.obs), detach_critics=True)
         rows = self.expert.gather(self.expert.sample_indices(self.rng, self.cfg.batch_size))
         obs_e, next_obs_e = (torch.as_tensor(rows[k], device=self.device) for k in ("obs", "next_obs"))
         with torch.no_grad():
             inverse_actions = self.inverse_action(obs_e, next_obs_e)
         reg = ((self.actor(obs_e) - inverse_actions) ** 2).mean()
-        return -dual + self.cfg.pi_reg * reg, {"losses/inverse_action_reg": reg.item()}
+        return -dual + self.cfg.pi_reg * reg, {"losses/inverse_action_reg": reg.detach()}
 
     # ----------------------------------------------------------------- state
     def state_dict(self) -> dict[str, Any]:

@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from algorithms.actor_critic import normalised_q_bc_loss
-from algorithms.base import Batch, Demonstrations
+from algorithms.base import Batch, Demonstrations, Metrics
 from baselines.td3 import TD3LfD, TD3LfDConfig
 
 
@@ -75,7 +75,7 @@ class TD3BC(TD3LfD):
     def normalise(self, obs: torch.Tensor) -> torch.Tensor:
         return (obs - self.obs_mean) / self.obs_std
 
-    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
+    def pretrain(self, demos: Demonstrations | None) -> Metrics:
         if demos is not None and self.cfg.normalise_obs:
             mean = demos.obs.mean(axis=0, dtype=np.float64)
             std = demos.obs.std(axis=0, dtype=np.float64) + self.cfg.normalise_eps
@@ -90,13 +90,13 @@ class TD3BC(TD3LfD):
         return batch._replace(obs=self.normalise(batch.obs), next_obs=self.normalise(batch.next_obs))
 
     # ------------------------------------------------------------ the policy loss
-    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+    def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         pi = self.actor(batch.obs)  # (B, act_dim)
         q_pi = self.policy_q(batch.obs, pi)  # (B,) Q_φ1(s, π(s))
         # −λ·mean Q + mean (π − a)², λ = α / mean|Q| (detached)
         loss, bc_term = normalised_q_bc_loss(q_pi, pi, batch.actions, q_coef=self.cfg.alpha, bc_coef=1.0)
-        lam = self.cfg.alpha / q_pi.abs().mean().item()
-        return loss, {"losses/bc": bc_term.item(), "losses/q_lambda": lam}
+        lam = self.cfg.alpha / q_pi.abs().mean().detach().double()  # float64, as a Python float divides
+        return loss, {"losses/bc": bc_term.detach(), "losses/q_lambda": lam}
 
     # ------------------------------------------------------------ state
     def actor_state_dict(self) -> dict[str, torch.Tensor]:

@@ -343,7 +343,7 @@ class Trainer:
                 "evaluations": self.evaluations,
                 "next_eval": self.next_eval,
                 "wall_time": self.clock.elapsed,
-                "loss_sums": dict(self.losses.sums),
+                "loss_sums": self.losses.plain_sums(),
                 "loss_counts": dict(self.losses.counts),
                 "train_returns": list(self.train_returns),
                 "pretrain_metrics": dict(self.pretrain_metrics),

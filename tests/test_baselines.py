@@ -355,3 +355,42 @@ def test_configs_reject_negative_offline_steps():
         TD3LfD.Config(pretrain_steps=-1)
     with pytest.raises(ValueError, match="alpha"):
         replace(TD3BC.Config(), alpha=-1.0)
+
+
+@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+def test_an_update_reads_nothing_back_from_the_device(algo, demos_dir, monkeypatch):
+    """On a GPU every ``.item()`` / ``float(tensor)`` of an update stalls until the update has run;
+    the losses travel as tensors and are read once per evaluation (``RunningMeans``)."""
+    from harness.demos import load_demos
+
+    task = HOPPER
+    spec = ALGORITHMS[algo]
+    overrides = {k: v for k, v in {"start_steps": 0, "batch_size": 16}.items()
+                 if k in {f.name for f in fields(spec.cls.Config)}}
+    cfg = spec.make_config(task, {**small_params(algo), **overrides})
+    algo_ = spec.cls(task.obs_dim, task.act_dim, 1.0, cfg, 0)
+    algo_.pretrain(load_demos("expert", task, demos_dir) if spec.cls.uses_demos else None)
+    rng = np.random.default_rng(0)
+    for _ in range(64):
+        algo_.observe(Transition(rng.normal(size=task.obs_dim).astype(np.float32),
+                                 rng.uniform(-1, 1, task.act_dim).astype(np.float32), 1.0,
+                                 rng.normal(size=task.obs_dim).astype(np.float32), False))
+
+    def read_back(*_args):
+        raise AssertionError("an update read a tensor back to the host")
+
+    item, to_float, adam_step = torch.Tensor.item, torch.Tensor.__float__, torch.optim.Adam.step
+
+    def host_step(self, *args, **kwargs):  # a non-fused Adam keeps its step count on the host
+        torch.Tensor.item, torch.Tensor.__float__ = item, to_float
+        try:
+            return adam_step(self, *args, **kwargs)
+        finally:
+            torch.Tensor.item, torch.Tensor.__float__ = read_back, read_back
+
+    monkeypatch.setattr(torch.optim.Adam, "step", host_step)
+    monkeypatch.setattr(torch.Tensor, "item", read_back)
+    monkeypatch.setattr(torch.Tensor, "__float__", read_back)
+    metrics = [algo_.update() for _ in range(6)]
+    monkeypatch.undo()
+    assert any(isinstance(v, torch.Tensor) for m in metrics for v in m.values()), "losses stay tensors"
