@@ -387,6 +387,14 @@ def render(root: Path) -> str:
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)
+    superseded = load_runs(root / "superseded" / "bf16_output_layers")
+    if not superseded.empty:
+        lines += ["### Superseded: bf16 with the output layers in bf16 too", "",
+                  "The first bf16 check (`evidence/superseded/bf16_output_layers/`) ran before the networks' output "
+                  "layers were kept in float32 (`algorithms.networks.OutputLinear`), against the same float32 runs:",
+                  ""]
+        for task in ("Hopper-v5", "Walker2d-v5"):
+            lines += precision_block(pd.concat([superseded, runs[runs["precision"] == "fp32"]]), task)
     baselines = load_runs(root / "baselines")
     lines += ["## Every method of Figure 4 on Hopper-v5 (expert demos, 30k steps, float32)", "",
               "Each method at its defaults: `harness run --algo METHOD --task Hopper-v5 --demos expert --steps 30000 "

@@ -32,9 +32,6 @@ params:
   start_steps: 10000
   buffer_capacity: 1000000
   critic_init: authors
-  ratio: 0.25
-  constraint: true
-  policy_loss: normalised
   lambda_schedule: step
   lambda0: 1.0
   lambda_min: 0.2
@@ -45,4 +42,7 @@ params:
   be_capacity: 10
   be_return_threshold: 1729.5
   be_max_transitions: 1000000
+  ratio: 0.25
+  constraint: true
+  policy_loss: normalised
   authors_trajectory_bug: false
