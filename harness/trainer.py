@@ -80,6 +80,11 @@ def eval_seed(seed: int, evaluation: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, evaluation, episode]).generate_state(1)[0])
 
 
+PRETRAINED_EVALUATION = 2**32 - 1
+"""the evaluation index (seed stream) of the policy evaluated right after an offline phase; no
+run reaches it, so the online evaluations keep their seeds whether or not it happened"""
+
+
 class Trainer:
     """Trains one algorithm on one task and keeps its run directory.
 
@@ -248,6 +253,9 @@ class Trainer:
                 self.pretrain_metrics = self.algo.pretrain(self.demos)
         except ValueError as e:  # e.g. more demonstrations than the replay buffer holds
             raise HarnessError(f"pre-training {self.run.algo} on demos {self.run.demos!r}: {e}") from e
+        if getattr(self.algo, "pretrain_steps_done", 0) > 0:  # an offline phase trained the policy:
+            # its return is where online training starts (AWAC's drop, IQL's plateau, BC's level)
+            self.pretrain_metrics["eval_return"] = float(np.mean(self.evaluation_returns(PRETRAINED_EVALUATION)))
         self.save_checkpoint()
 
     def act(self, obs: np.ndarray) -> tuple[Transition, bool]:
@@ -291,14 +299,16 @@ class Trainer:
         return out
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, sps: float) -> dict[str, Any]:
+    def evaluation_returns(self, evaluation: int) -> list[float]:
+        """The deterministic policy's return in each of ``eval_episodes`` episodes of its own seeds."""
         def policy(obs: np.ndarray) -> np.ndarray:
             return self.algo.act(obs, explore=False)
 
-        returns = [
-            run_episode(self.eval_env, policy, eval_seed(self.run.seed, self.evaluations, episode))[0]
-            for episode in range(self.run.eval_episodes)
-        ]
+        return [run_episode(self.eval_env, policy, eval_seed(self.run.seed, evaluation, episode))[0]
+                for episode in range(self.run.eval_episodes)]
+
+    def evaluate(self, sps: float) -> dict[str, Any]:
+        returns = self.evaluation_returns(self.evaluations)
         self.evaluations += 1
         self.last_eval_return = float(np.mean(returns))
         row: dict[str, Any] = {

@@ -28,7 +28,7 @@ from harness.evaluate import load_policy
 from harness.registry import ALGORITHMS
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC
 from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.trainer import PRETRAINED_EVALUATION, Trainer
 
 BASELINES = tuple(name for name in ALGORITHMS if name != "asilfd")  # every registered method is covered
 HOPPER = get_task("Hopper-v5")
@@ -394,3 +394,25 @@ def test_an_update_reads_nothing_back_from_the_device(algo, demos_dir, monkeypat
     metrics = [algo_.update() for _ in range(6)]
     monkeypatch.undo()
     assert any(isinstance(v, torch.Tensor) for m in metrics for v in m.values()), "losses stay tensors"
+
+
+@pytest.mark.parametrize("algo", ["td3_bc_init", "iql"])
+def test_the_policy_is_evaluated_after_its_offline_phase_without_touching_the_rest(algo, tmp_path, demos_dir,
+                                                                                    monkeypatch):
+    """``pretrain/eval_return``: the pre-trained policy's return, on a seed stream of its own, so a
+    run with it logs exactly what a run without it logs."""
+    run = small_run(algo, 200, demos_dir)
+    Trainer.create(run, small_params(algo), tmp_path / "with", progress=False).train()
+    original = Trainer.evaluation_returns
+    monkeypatch.setattr(Trainer, "evaluation_returns", lambda self, evaluation: (
+        [math.nan] if evaluation == PRETRAINED_EVALUATION else original(self, evaluation)))
+    Trainer.create(run, small_params(algo), tmp_path / "without", progress=False).train()
+    with_rows, without_rows = read_metrics(tmp_path / "with"), read_metrics(tmp_path / "without")
+    assert all(math.isfinite(float(r["pretrain/eval_return"])) for r in with_rows)
+    columns = [c for c in with_rows[0] if c not in NOT_DETERMINISTIC and c != "pretrain/eval_return"]
+    assert [[r[c] for c in columns] for r in with_rows] == [[r[c] for c in columns] for r in without_rows]
+
+
+def test_a_method_without_an_offline_phase_logs_no_pretrained_return(tmp_path, demos_dir):
+    Trainer.create(small_run("td3", 150, demos_dir), small_params("td3"), tmp_path / "td3", progress=False).train()
+    assert "pretrain/eval_return" not in read_metrics(tmp_path / "td3")[0]
