@@ -59,6 +59,8 @@ reference README's figures do; ours end at 30k"""
 GRID = 2000
 REFERENCE_FILE = "reference/authors_code_hopper_v5_expert.csv"
 RETURN = "eval/return_mean"
+PRETRAINED = "pretrain/eval_return"
+"""the return of the policy an offline phase produced, before online training (runs since it was logged)"""
 
 
 # ---------------------------------------------------------------------- loading
@@ -74,6 +76,7 @@ def read_run(run_dir: Path) -> pd.DataFrame:
         "demos": run["demos"], "seed": int(run["seed"]), "precision": run.get("precision", "fp32"),
         "hidden": hidden, "budget": int(run["steps"]),
         "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
+        "pretrained": metrics[PRETRAINED].astype(float) if PRETRAINED in metrics else np.nan,
     })
 
 
@@ -86,7 +89,7 @@ def load_runs(root: Path) -> pd.DataFrame:
         if (run_dir / METRICS_FILE).is_file() and read_status(run_dir)["status"] == "finished":
             frames.append(read_run(run_dir))
     columns = ["run", "source", "algo", "task", "method", "demos", "seed", "precision", "hidden", "budget", "step",
-               "return"]
+               "return", "pretrained"]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
 
 
@@ -235,8 +238,10 @@ def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopp
     lo, hi = WINDOWS[-1]
     lines = [f"Normalised return = mean evaluation return over {window(lo, hi)} ÷ the basic reward "
              f"{TASKS[task].basic_reward:g}; IQM and mean over runs with stratified-bootstrap 95% intervals.", "",
-             f"| method | seeds | {window(*WINDOWS[0])} per run | {window(lo, hi)} per run | "
-             "IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|---|---|"]
+             "After pre-training: the return of the policy an offline phase produced, before its first online step "
+             "(logged by runs since `pretrain/eval_return` exists; – where a run predates it or has no offline phase).",
+             "", f"| method | seeds | after pre-training per run | {window(*WINDOWS[0])} per run | "
+             f"{window(lo, hi)} per run | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|---|---|---|"]
     order = ["asilfd", *sorted(set(frame["method"]) - {"asilfd"})]
     for name in order:
         runs = frame[frame["method"] == name]
@@ -244,7 +249,9 @@ def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopp
         early, late = window_means(runs, *WINDOWS[0]), window_means(runs, lo, hi)
         scores = normalised_scores(runs, task)
         iqm, mean = interval_estimate(scores, iqm_of), interval_estimate(scores, mean_of)
-        lines.append(f"| {name} | {seeds} | {' / '.join(fmt(v) for v in early)} | "
+        pretrained = runs.groupby("run")["pretrained"].first()
+        lines.append(f"| {name} | {seeds} | {' / '.join(fmt(v) for v in pretrained)} | "
+                     f"{' / '.join(fmt(v) for v in early)} | "
                      f"{' / '.join(fmt(v) for v in late)} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
                      f"{mean[0]:.3f} [{mean[1]:.3f}, {mean[2]:.3f}] |")
     return [*lines, "", *curve_table([(name, frame[frame["method"] == name]) for name in order]), ""]

@@ -82,7 +82,7 @@ def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd
     rows = [line for line in block.splitlines() if line.startswith("| ") and "seeds" not in line
             and "step" not in line]
     assert [row.split(" | ")[0] for row in rows[:3]] == ["| asilfd", "| dac", "| dac_abs_terminal"]
-    assert "| dac_abs_terminal | 10, 20 | 350 / 350 | 350 / 350 | 0.100 [0.100, 0.100] |" in block
+    assert "| dac_abs_terminal | 10, 20 | – / – | 350 / 350 | 350 / 350 | 0.100 [0.100, 0.100] |" in block
 
 
 def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Hopper-v5", steps: int = 100_000,
