@@ -37,7 +37,7 @@ from algorithms.schedules import LambdaConfig, LambdaSchedule
 POLICY_LOSSES = ("normalised", "raw")
 
 # The authors' per-task settings: λ floor and the fixed admission threshold r_max·T/scale.
-AUTHORS_TASK_DEFAULTS: dict[str, Metrics] = {
+AUTHORS_TASK_DEFAULTS: dict[str, dict[str, float]] = {
     "Hopper": {"lambda_min": 0.2, "be_return_threshold": 6.918 * 1000 / 4},
     "Walker2d": {"lambda_min": 0.1, "be_return_threshold": 10.271 * 1000 / 3},
     "HalfCheetah": {"lambda_min": 0.0, "be_return_threshold": 15.743 * 1000 / 5},
@@ -92,7 +92,7 @@ class ASILfD(ActorCritic):
     def lam(self) -> float:
         return self.lambda_schedule(self.env_steps)
 
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         if demos is not None:
             self.experience.add_demonstrations(demos)
         return {}
@@ -134,7 +134,7 @@ class ASILfD(ActorCritic):
             loss = -q_pi.mean() + lam * bc_term
         return loss, {"losses/bc": bc_term.detach()}
 
-    def stats(self) -> Metrics:
+    def stats(self) -> dict[str, float]:
         be = self.experience
         return {
             **super().stats(),

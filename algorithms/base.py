@@ -155,7 +155,7 @@ class Algorithm(ABC):
     uses_demos: bool = False
 
     @abstractmethod
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         """The offline phase; returns summary metrics (empty for methods without one)."""
 
     @abstractmethod
@@ -176,7 +176,7 @@ class Algorithm(ABC):
         """The gradient steps that follow one environment step; returns loss metrics."""
 
     @abstractmethod
-    def stats(self) -> Metrics:
+    def stats(self) -> dict[str, float]:
         """Current state worth logging at an evaluation (λ, buffer sizes, ...)."""
 
     @abstractmethod

@@ -195,7 +195,7 @@ class AdversarialImitation(ActorCritic):
         """Mean and std that standardise the discriminator's observations."""
         return obs.mean(0), obs.std(0) + STD_EPS
 
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         data = self.demo_arrays(self.require_demos(demos))
         self.expert = demo_buffer(self.obs_dim, self.act_dim, data)
         self.discriminator.set_obs_stats(*self.obs_stats(data["obs"]))
@@ -247,7 +247,7 @@ class AdversarialImitation(ActorCritic):
         return self.relabel(super().sample_batch())
 
     # ----------------------------------------------------------------- state
-    def stats(self) -> Metrics:
+    def stats(self) -> dict[str, float]:
         return {**super().stats(), "buffer/size_expert": float(len(self.expert_buffer())),
                 "charts/disc_updates": float(self.disc_updates)}
 

@@ -19,14 +19,17 @@ from torch import nn
 class OutputLinear(nn.Linear):
     """A network's output layer: computed in float32 also under bf16 autocast.
 
-    bfloat16 keeps 8 significant bits, so a Q-value near 300 could only move in steps of 2,
-    coarser than one environment step's reward, and the TD error would drown in rounding. The
-    output layer costs 1/256 of a 256-wide hidden layer, so it stays in float32; the hidden
-    layers (the cost) run in bf16. Under float32 this is ``nn.Linear`` exactly (same init, same
-    parameter names).
+    bfloat16 keeps 8 significant bits: a Q-value near 300 lies on a grid of spacing 2, so its
+    rounding (up to ±1) is comparable to one step's reward and far larger than what one TD update
+    changes, and the critic's output would be mostly rounding. An output layer of k units costs
+    k/256 of a 256-wide hidden layer, so it stays in float32 while the hidden layers (the cost)
+    run in bf16. Outside autocast this is ``nn.Linear`` exactly (same init, parameter names and
+    arithmetic).
     """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not torch.is_autocast_enabled(x.device.type):
+            return super().forward(x)
         with torch.autocast(x.device.type, enabled=False):
             return super().forward(x.float())
 
@@ -97,7 +100,7 @@ class EnsembleLinear(nn.Module):
             weight, bias = weight[members], bias[members]
         if detach:
             weight, bias = weight.detach(), bias.detach()
-        if self.output:
+        if self.output and torch.is_autocast_enabled(x.device.type):
             with torch.autocast(x.device.type, enabled=False):
                 return torch.baddbmm(bias, x.float(), weight)
         return torch.baddbmm(bias, x, weight)

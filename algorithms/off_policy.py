@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from algorithms.base import Algorithm, Batch, Demonstrations, Metrics, Transition
+from algorithms.base import Algorithm, Batch, Demonstrations, Transition
 from algorithms.buffers import ReplayBuffer, to_batch
 
 
@@ -46,7 +46,7 @@ class OffPolicyAlgorithm(Algorithm):
         self.env_steps = 0
 
     # ----------------------------------------------------------------- acting and storing
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         return {}
 
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
@@ -72,7 +72,7 @@ class OffPolicyAlgorithm(Algorithm):
         return to_batch([self.replay.gather(idx)], self.device)
 
     # ----------------------------------------------------------------- logging and state
-    def stats(self) -> Metrics:
+    def stats(self) -> dict[str, float]:
         return {"buffer/size_m": float(len(self.replay))}
 
     def actor_state_dict(self) -> dict[str, torch.Tensor]:

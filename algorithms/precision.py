@@ -3,9 +3,9 @@
 ``fp32``: everything in float32. ``bf16``: the networks' matrix products run in bfloat16 under
 ``torch.autocast`` while the weights, the optimizers' state, the losses and the TD targets stay in
 float32, and so does every network's output layer (``algorithms.networks.OutputLinear``: a
-Q-value near 300 has a bfloat16 spacing of 2, coarser than a step's reward). On CPUs with AVX512-BF16 or AMX the
-matrix products are several times faster in bfloat16 (BENCHMARKS.md), and the ten-critic update
-is bound by them. Acting and evaluation always run in float32.
+Q-value near 300 has a bfloat16 spacing of 2, rounding comparable to a step's reward). On CPUs
+with AVX512-BF16 or AMX the matrix products are several times faster in bfloat16
+(BENCHMARKS.md), and the ten-critic update is bound by them. Acting and evaluation always run in float32.
 """
 
 from __future__ import annotations

@@ -78,7 +78,7 @@ def behaviour_cloning(
     batch_size: int,
     lr: float,
     rng: np.random.Generator,
-) -> Metrics:
+) -> dict[str, float]:
     """Fit π(s) to the demonstrated actions with ``steps`` Adam steps on mean((π(s) − a)²).
 
     Mini-batches are drawn uniformly with replacement from ``rng``. A fresh optimizer is used
@@ -140,7 +140,7 @@ class BCPretraining(_Pretrained):
     device: torch.device
     rng: np.random.Generator
 
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         if demos is None:  # --demos none: nothing to clone, the method is its base algorithm
             return {}
         obs = torch.as_tensor(demos.obs, device=self.device)
@@ -161,7 +161,7 @@ class DemoReplayPretraining(_Pretrained):
     uses_demos = True
     cfg: Any  # the algorithm's config with DemoReplayPretrainingConfig's fields
 
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         if demos is None:
             return {}
         add_demonstrations(self.replay, demos)
@@ -171,5 +171,5 @@ class DemoReplayPretraining(_Pretrained):
             self.pretrain_steps_done += 1
         return {**losses.means(), "steps": float(self.pretrain_steps_done), "demo_transitions": float(len(demos))}
 
-    def stats(self) -> Metrics:
+    def stats(self) -> dict[str, float]:
         return {**super().stats(), "buffer/demo_share_m": self.replay.demo_count / max(len(self.replay), 1)}

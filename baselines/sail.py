@@ -35,7 +35,7 @@ from typing import Any
 
 import torch
 
-from algorithms.base import Batch, Demonstrations, Metrics, Transition
+from algorithms.base import Batch, Demonstrations, Transition
 from algorithms.buffers import ExperienceBuffer, ExperienceBufferConfig, ReplayBuffer, TrajectoryBuffer, to_batch
 from algorithms.discriminator import AdversarialImitation, DiscriminatorConfig
 from baselines.td3 import TD3, TD3Config
@@ -96,7 +96,7 @@ class SAIL(AdversarialImitation, TD3):
     def expert_buffer(self) -> ReplayBuffer:
         return self.teacher.storage
 
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         demos = self.require_demos(demos)
         if len(demos) > self.cfg.teacher_max_transitions:
             raise ValueError(f"the demos' {len(demos)} transitions do not fit teacher_max_transitions "
@@ -122,7 +122,7 @@ class SAIL(AdversarialImitation, TD3):
             parts.insert(0, self.teacher.storage.gather(self.teacher.storage.sample_indices(self.rng, n_t)))
         return self.relabel(to_batch(parts, self.device))
 
-    def stats(self) -> Metrics:
+    def stats(self) -> dict[str, float]:
         t = self.teacher
         return {
             **super().stats(),

@@ -75,7 +75,7 @@ class TD3BC(TD3LfD):
     def normalise(self, obs: torch.Tensor) -> torch.Tensor:
         return (obs - self.obs_mean) / self.obs_std
 
-    def pretrain(self, demos: Demonstrations | None) -> Metrics:
+    def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         if demos is not None and self.cfg.normalise_obs:
             mean = demos.obs.mean(axis=0, dtype=np.float64)
             std = demos.obs.std(axis=0, dtype=np.float64) + self.cfg.normalise_eps
@@ -95,7 +95,9 @@ class TD3BC(TD3LfD):
         q_pi = self.policy_q(batch.obs, pi)  # (B,) Q_φ1(s, π(s))
         # −λ·mean Q + mean (π − a)², λ = α / mean|Q| (detached)
         loss, bc_term = normalised_q_bc_loss(q_pi, pi, batch.actions, q_coef=self.cfg.alpha, bc_coef=1.0)
-        lam = self.cfg.alpha / q_pi.abs().mean().detach().double()  # float64, as a Python float divides
+        # in float64 and tensor by tensor: Python's alpha / x, where a scalar / tensor would round twice
+        alpha = torch.full((), self.cfg.alpha, dtype=torch.float64, device=q_pi.device)
+        lam = alpha / q_pi.abs().mean().detach().double()
         return loss, {"losses/bc": bc_term.detach(), "losses/q_lambda": lam}
 
     # ------------------------------------------------------------ state

@@ -200,18 +200,18 @@ def curve_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
     return lines
 
 
-def precision_block(runs: pd.DataFrame, task: str) -> list[str]:
+def precision_block(runs: pd.DataFrame, task: str, level: str = "###") -> list[str]:
     mine = runs[(runs["task"] == task) & (runs["algo"] == "asilfd") & (runs["hidden"] == "256×256")
                 & (runs["seed"].isin((10, 20, 30)))]
     fp32, bf16 = mine[mine["precision"] == "fp32"], mine[mine["precision"] == "bf16"]
     if fp32.empty and bf16.empty:
-        return [f"### {task}", "", "Not run yet.", ""]
+        return [f"{level} {task}", "", "Not run yet.", ""]
     if fp32.empty or bf16.empty:
-        return [f"### {task}", "", *missing([("fp32", fp32), ("bf16", bf16)]), "",
+        return [f"{level} {task}", "", *missing([("fp32", fp32), ("bf16", bf16)]), "",
                 *curve_table([("bf16", bf16), ("fp32", fp32)]), ""]
     basic = TASKS[task].basic_reward
     lo, hi = WINDOWS[-1]
-    lines = [f"### {task}", "", *comparison_table([("bf16", bf16), ("fp32", fp32)]), "",
+    lines = [f"{level} {task}", "", *comparison_table([("bf16", bf16), ("fp32", fp32)]), "",
              f"Normalised return (÷ basic reward {basic:g}) averaged over {window(lo, hi)}, "
              "stratified bootstrap over runs:", "",
              "| precision | runs | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|"]
@@ -232,9 +232,11 @@ def normalised_scores(frame: pd.DataFrame, task: str) -> list[np.ndarray]:
 
 def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopper-v5") -> list[str]:
     """Every method's runs on ``task`` (expert demos, 30k), A-SILfD first."""
+    methods = methods[(methods["task"] == task) & (methods["demos"] == "expert") & (methods["precision"] == "fp32")
+                      & (methods["budget"] == 30_000)]
     if methods.empty:
         return ["Not run yet: no finished run in `evidence/baselines/`.", ""]
-    frame = pd.concat([asilfd.assign(method="asilfd"), methods[methods["task"] == task]], ignore_index=True)
+    frame = pd.concat([asilfd.assign(method="asilfd"), methods], ignore_index=True)
     lo, hi = WINDOWS[-1]
     lines = [f"Normalised return = mean evaluation return over {window(lo, hi)} ÷ the basic reward "
              f"{TASKS[task].basic_reward:g}; IQM and mean over runs with stratified-bootstrap 95% intervals.", "",
@@ -247,13 +249,11 @@ def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopp
         runs = frame[frame["method"] == name]
         seeds = ", ".join(map(str, sorted(runs["seed"].unique())))
         early, late = window_means(runs, *WINDOWS[0]), window_means(runs, lo, hi)
-        scores = normalised_scores(runs, task)
-        iqm, mean = interval_estimate(scores, iqm_of), interval_estimate(scores, mean_of)
+        (scores,) = normalised_scores(runs, task)
         pretrained = runs.groupby("run")["pretrained"].first()
         lines.append(f"| {name} | {seeds} | {' / '.join(fmt(v) for v in pretrained)} | "
-                     f"{' / '.join(fmt(v) for v in early)} | "
-                     f"{' / '.join(fmt(v) for v in late)} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
-                     f"{mean[0]:.3f} [{mean[1]:.3f}, {mean[2]:.3f}] |")
+                     f"{' / '.join(fmt(v) for v in early)} | {' / '.join(fmt(v) for v in late)} | "
+                     f"{estimate_cell(scores, iqm_of)} | {estimate_cell(scores, mean_of)} |")
     return [*lines, "", *curve_table([(name, frame[frame["method"] == name]) for name in order]), ""]
 
 
@@ -270,13 +270,16 @@ def for_task(results: SweepResults, task: str) -> SweepResults:
 
 
 def estimate_cell(values: np.ndarray, statistic) -> str:
+    """``statistic`` with its bootstrap interval; one run has none to give."""
     if len(values) == 0:
         return "–"
+    if len(values) == 1:
+        return f"{float(values[0]):.3f} (1 run)"
     point, lo, hi = interval_estimate([values], statistic)
     return f"{point:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def verdict(p: float, lo: float, hi: float) -> str:
+def verdict(lo: float, hi: float) -> str:
     if lo > 0.5:
         return "holds"
     if hi < 0.5:
@@ -324,7 +327,7 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
             continue
         p, lo, hi = probability_of_improvement([sa], [sb])
         lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | {sa.mean():.3f} | {sb.mean():.3f} | "
-                     f"{p:.2f} [{lo:.2f}, {hi:.2f}] | {verdict(p, lo, hi)} |")
+                     f"{p:.2f} [{lo:.2f}, {hi:.2f}] | {verdict(lo, hi)} |")
     table = stats.curve_table(mine)
     table = table[table["x"] % CURVE_EVERY == 0]
     if not table.empty:
@@ -401,12 +404,14 @@ def render(root: Path) -> str:
                   "layers were kept in float32 (`algorithms.networks.OutputLinear`), against the same float32 runs:",
                   ""]
         for task in ("Hopper-v5", "Walker2d-v5"):
-            lines += precision_block(pd.concat([superseded, runs[runs["precision"] == "fp32"]]), task)
+            lines += precision_block(pd.concat([superseded, runs[runs["precision"] == "fp32"]]), task, "####")
     baselines = load_runs(root / "baselines")
     lines += ["## Every method of Figure 4 on Hopper-v5 (expert demos, 30k steps, float32)", "",
               "Each method at its defaults: `harness run --algo METHOD --task Hopper-v5 --demos expert --steps 30000 "
-              "--threads 1` (a variant adds its `--set`), seeds 10, 20, 30; A-SILfD: the float32 runs above, "
-              "seeds 10, 20, 30. Offline pre-training (AWAC, IQL) is not counted in the steps.", "",
+              "--threads 1` (a variant adds its `--set`), the seeds listed per row (10, 20, 30 asked; the rest had "
+              "not finished); A-SILfD: the float32 runs above, seeds 10, 20, 30. A method's offline phase (AWAC's "
+              "and IQL's pre-training, the *_lfd demo-replay and the BC pre-training) is not counted in the steps.",
+              "",
               *methods_block(baselines, ours[ours["seed"].isin((10, 20, 30))])]
     fidelity = optional_sweep(root / "fidelity")
     lines += ["## Fidelity sweep: A-SILfD and the REDQ family at 100k steps (`sweeps/fidelity.yaml`)", "",

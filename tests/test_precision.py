@@ -57,7 +57,9 @@ def test_bf16_update_matches_fp32_on_one_batch_to_bf16_accuracy():
 
 def test_bf16_keeps_the_output_layers_in_float32_so_large_q_values_stay_resolved():
     """A Q-value near 300 has a bf16 spacing of 2: with a bf16 output layer, 2560 random (s, a)
-    pairs collapse onto one value. The float32 output layer keeps them to float32 accuracy."""
+    pairs collapse onto a handful of values. With the float32 output layer they stay distinct. (Here
+    Q ≈ 300 comes from the output bias, the best case for the hidden layers' bf16 rounding; with Q
+    built by the hidden activations the error is larger, about 0.2 on average, but not a grid.)"""
     task = get_task("Hopper-v5")
     algo = ASILfD(task.obs_dim, task.act_dim, 1.0, get_algo("asilfd").make_config(task, {}), seed=0)
     with torch.no_grad():
