@@ -216,7 +216,7 @@ def precision_block(runs: pd.DataFrame, task: str, level: str = "###") -> list[s
              "stratified bootstrap over runs:", "",
              "| precision | runs | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|"]
     for name, frame in (("fp32", fp32), ("bf16", bf16)):
-        scores = [window_means(frame, lo, hi).to_numpy() / basic]
+        scores = normalised_scores(frame, task)
         iqm = interval_estimate(scores, iqm_of)
         mean = interval_estimate(scores, mean_of)
         lines.append(f"| {name} | {len(scores[0])} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
