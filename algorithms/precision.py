@@ -6,16 +6,46 @@ float32, and so does every network's output layer (``algorithms.networks.OutputL
 Q-value near 300 has a bfloat16 spacing of 2, rounding comparable to a step's reward). On CPUs
 with AVX512-BF16 or AMX the matrix products are several times faster in bfloat16
 (BENCHMARKS.md), and the ten-critic update is bound by them. Acting and evaluation always run in float32.
+
+``auto`` (the default of ``harness run`` and of sweeps) is bf16 on a CPU whose instruction set
+multiplies bfloat16 natively (AVX512-BF16 or AMX-BF16) and fp32 everywhere else, the GPU
+included (bf16 has had its learning check on CPU only). A run records the precision it resolved
+to in its ``config.yaml``, so a resume, or a rerun of that file elsewhere, keeps it.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import torch
 
 PRECISIONS = ("fp32", "bf16")  # configs validate against this without importing torch
+PRECISION_CHOICES = ("auto", *PRECISIONS)
+NATIVE_BF16_FLAGS = ("avx512_bf16", "amx_bf16")  # /proc/cpuinfo's names
+
+
+def cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
+    """The CPU's feature flags as Linux reports them; empty where that file does not exist."""
+    try:
+        text = cpuinfo.read_text()
+    except OSError:
+        return set()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return set(line.partition(":")[2].split())
+    return set()
+
+
+def resolve_precision(precision: str, device_type: str, flags: set[str] | None = None) -> str:
+    """``auto`` → bf16 on a CPU with native bfloat16 matmuls, else fp32; fp32 / bf16 unchanged."""
+    if precision not in PRECISION_CHOICES:
+        raise ValueError(f"precision {precision!r} is not one of {PRECISION_CHOICES}")
+    if precision != "auto":
+        return precision
+    native = not set(NATIVE_BF16_FLAGS).isdisjoint(cpu_flags() if flags is None else flags)
+    return "bf16" if device_type == "cpu" and native else "fp32"
 
 
 def update_precision(device: torch.device, precision: str) -> torch.autocast:

@@ -15,7 +15,7 @@ from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
-from algorithms.precision import PRECISIONS
+from algorithms.precision import PRECISION_CHOICES, resolve_precision
 from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
 from harness.errors import HarnessError
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
@@ -53,9 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threads", type=int, help=f"torch CPU threads (default {d.threads})")
     parser.add_argument("--device", help=f"torch device: auto (cuda when available), cpu, cuda, cuda:N "
                         f"(default {d.device})")
-    parser.add_argument("--precision", choices=PRECISIONS,
+    parser.add_argument("--precision", choices=PRECISION_CHOICES,
                         help=f"precision of the updates; bf16 runs the matmuls in bfloat16 with float32 "
-                        f"weights and losses, faster on CPUs with AVX512-BF16/AMX (default {d.precision})")
+                        f"weights and losses; auto: bf16 on CPUs with AVX512-BF16/AMX, else fp32 (default "
+                        f"{d.precision}; config.yaml records what it resolved to)")
     parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping, or a run's "
                         "config.yaml (reproduces that run; options given beside it win)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -106,11 +107,14 @@ def main_run(args: argparse.Namespace) -> int:
         run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
         out = args.out or Path("runs") / run_id
         if args.dry_run:
+            from harness.device import resolve_device  # imports torch: not for `harness --help`
+
+            run = replace(run, precision=resolve_precision(run.precision, resolve_device(run.device).type))
             params = get_algo(run.algo).make_config(get_task(run.task), overrides)
             print(f"# run directory: {out}\n{config_text(run, params)}", end="")
             return 0
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
-    print(f"run directory: {trainer.run_dir}", file=sys.stderr)
+    print(f"run directory: {trainer.run_dir} (updates in {trainer.run.precision})", file=sys.stderr)
     tracker = None
     if args.track:
         from harness.run_tracking import start_tracking

@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-from algorithms.precision import PRECISIONS
+from algorithms.precision import PRECISION_CHOICES
 from harness.errors import ConfigError, suggest
 from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
@@ -59,16 +59,17 @@ class RunConfig:
     """torch CPU threads"""
     device: str = "auto"
     """torch device: auto (cuda when available, else cpu), cpu, cuda or cuda:N"""
-    precision: str = "fp32"
-    """precision of the updates: fp32, or bf16 (matmuls in bfloat16; weights, optimizer state and
-    losses in float32)"""
+    precision: str = "auto"
+    """precision of the updates: fp32, bf16 (matmuls in bfloat16; weights, optimizer state and
+    losses in float32), or auto (bf16 on a CPU with native bfloat16 matmuls, else fp32; a run
+    writes what it resolved to into its config.yaml)"""
 
     def __post_init__(self) -> None:
         for name in ("steps", "eval_every", "eval_episodes", "checkpoint_every", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if self.precision not in PRECISIONS:
-            raise ConfigError(f"precision {self.precision!r} is not one of {', '.join(PRECISIONS)}")
+        if self.precision not in PRECISION_CHOICES:
+            raise ConfigError(f"precision {self.precision!r} is not one of {', '.join(PRECISION_CHOICES)}")
         if self.threads > MAX_THREADS:  # torch segfaults at exit with 100000
             raise ConfigError(f"threads must be at most {MAX_THREADS}, got {self.threads}")
         if not 0 <= self.seed <= SEED_MAX:

@@ -25,7 +25,7 @@ import torch
 from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
-from algorithms.precision import update_precision
+from algorithms.precision import resolve_precision, update_precision
 from harness import validate
 from harness.config import RunConfig, build, config_text, read_yaml
 from harness.demos import ensure_demos
@@ -103,6 +103,8 @@ class Trainer:
         on_checkpoint: Callable[[Path, int], None] | None = None,
         on_progress: Callable[[int], None] | None = None,
     ):
+        self.device = resolve_device(run.device)
+        run = replace(run, precision=resolve_precision(run.precision, self.device.type))
         self.run, self.params, self.run_dir = run, params, Path(run_dir)
         self.task = get_task(run.task)
         self.entry = get_algo(run.algo)
@@ -118,7 +120,6 @@ class Trainer:
         self.env = make_env(self.task)
         self.eval_env = make_env(self.task)
         act_limit = float(self.env.action_space.high[0])
-        self.device = resolve_device(run.device)
         try:
             self.algo: Algorithm = self.entry.cls(
                 self.task.obs_dim, self.task.act_dim, act_limit, params, run.seed, self.device
@@ -169,7 +170,7 @@ class Trainer:
         trainer.lock = DirectoryLock(run_dir, "run directory").acquire()
         if holds_files(run_dir):  # another `harness run --out` got there first
             raise HarnessError(f"run directory {run_dir} was filled by another process meanwhile; choose another --out")
-        write_config(run_dir, run, params)
+        write_config(run_dir, trainer.run, params)  # with the precision "auto" resolved to
         return trainer
 
     @classmethod
@@ -193,7 +194,7 @@ class Trainer:
         else:
             trainer.metrics.truncate(0)  # died before its first checkpoint: start over
         if steps is not None:
-            write_config(Path(run_dir), run, params)
+            write_config(Path(run_dir), trainer.run, params)
         return trainer
 
     # ------------------------------------------------------------------ the loop

@@ -49,7 +49,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from algorithms.precision import resolve_precision
 from harness.config import RunConfig, parse_overrides
+from harness.device import resolve_device
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
 from harness.rundir import CONFIG_FILE
@@ -156,6 +158,9 @@ class Tuning:
             eval_episodes=options.eval_episodes or budget.eval_episodes,
             checkpoint_every=budget.checkpoint_every, threads=threads,
         )
+        # ``auto`` resolved here, on the driver, so every trial of the study runs at one precision.
+        device_type = resolve_device(self.run.device).type
+        self.run = replace(self.run, precision=resolve_precision(self.run.precision, device_type))
         fixed = parse_overrides(options.fixed)
         bad = [k for k in fixed if self.space.owns(k) or k in (TUNED_KEY, "lambda")]
         if bad:

@@ -12,3 +12,4 @@ budgets:
   fidelity: {steps: 100000, eval_every: 2000, eval_episodes: 10, checkpoint_every: 10000,
              note: "a fifth of the paper's budget at the paper's evaluation protocol"}
 resources: {cpu: 1, gpu: 0}
+precision: bf16   # the fastest setting that passed its learning check (BENCHMARKS.md), pinned: evidence from any machine

@@ -15,3 +15,4 @@ budgets:
   fidelity: {steps: 60000, eval_every: 2000, eval_episodes: 10, checkpoint_every: 10000,
              note: "60k steps at the paper's evaluation protocol"}
 resources: {cpu: 1, gpu: 0}
+precision: bf16   # the fastest setting that passed its learning check (BENCHMARKS.md), pinned: evidence from any machine

@@ -297,7 +297,8 @@ def offline(algo: str) -> dict[str, int]:
 
 def small_run(algo: str, steps: int, demos_dir: Path) -> RunConfig:
     return RunConfig(algo=algo, task="Hopper-v5", demos="expert", demos_dir=str(demos_dir), seed=3, steps=steps,
-                     eval_every=100, eval_episodes=1, checkpoint_every=60, threads=1)
+                     eval_every=100, eval_episodes=1, checkpoint_every=60, threads=1,
+                     precision="fp32")
 
 
 def read_metrics(run_dir: Path) -> list[dict[str, str]]:

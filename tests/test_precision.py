@@ -8,13 +8,16 @@ import numpy as np
 import pytest
 import torch
 
+from algorithms import precision
 from algorithms.asilfd import ASILfD
 from algorithms.base import Batch
-from algorithms.precision import update_precision
+from algorithms.precision import cpu_flags, resolve_precision, update_precision
 from harness.cli import main
 from harness.registry import get_algo
+from harness.sweep.grid import expand, load_sweep
 from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.trainer import Trainer, read_run_config
+from tests.test_sweep import write_sweep
 from tests.test_trainer import metrics, tiny_run, train
 
 CPU = torch.device("cpu")
@@ -119,3 +122,37 @@ def test_cuda_without_a_gpu_is_a_one_line_error_before_anything_is_written(tmp_p
     err = capsys.readouterr().err.strip()
     assert code == 2 and "sees no CUDA GPU; use --device cpu" in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("flags, device, resolved", [
+    ({"avx512f", "avx512_bf16"}, "cpu", "bf16"),  # Zen 4, Cooper Lake
+    ({"avx512f", "amx_bf16", "amx_tile"}, "cpu", "bf16"),  # Sapphire Rapids
+    ({"avx2", "avx512f"}, "cpu", "fp32"),  # bf16 only emulated: slower
+    (set(), "cpu", "fp32"),  # no /proc/cpuinfo (macOS, Windows)
+    ({"avx512_bf16"}, "cuda", "fp32"),  # no learning check on a GPU yet
+])
+def test_auto_precision_is_bf16_only_on_a_cpu_with_native_bf16(flags, device, resolved):
+    assert resolve_precision("auto", device, flags) == resolved
+    for explicit in ("fp32", "bf16"):
+        assert resolve_precision(explicit, device, flags) == explicit
+    with pytest.raises(ValueError, match="precision 'fp16' is not one of"):
+        resolve_precision("fp16", device, flags)
+
+
+def test_cpu_flags_reads_the_flags_line(tmp_path):
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nmodel name\t: AMD EPYC\nflags\t\t: fpu avx512f avx512_bf16\n")
+    assert cpu_flags(cpuinfo) == {"fpu", "avx512f", "avx512_bf16"}
+    assert cpu_flags(tmp_path / "missing") == set()
+
+
+@pytest.mark.parametrize("flags, resolved", [({"amx_bf16"}, "bf16"), (set(), "fp32")])
+def test_a_run_and_a_sweep_record_what_auto_resolved_to(tmp_path, demos_dir, monkeypatch, flags, resolved):
+    monkeypatch.setattr(precision, "cpu_flags", lambda: flags)
+    trainer = Trainer.create(tiny_run(demos_dir, precision="auto"), {}, tmp_path / "r", progress=False)
+    trainer.lock.release()
+    assert trainer.run.precision == resolved
+    assert read_run_config(tmp_path / "r")[0].precision == resolved
+    sweep = load_sweep(write_sweep(tmp_path / "tiny.yaml"))
+    assert sweep.precision == "auto"
+    assert {t.run.precision for t in expand(sweep, "tiny")} == {resolved}

@@ -20,7 +20,7 @@ from tests.conftest import TINY_PARAMS
 def tiny_run(demos_dir: Path, **overrides) -> RunConfig:
     values = dict(algo="asilfd", task="Hopper-v5", demos="expert", demos_dir=str(demos_dir),
                   seed=3, steps=600, eval_every=200, eval_episodes=2, checkpoint_every=150,
-                  threads=1)
+                  threads=1, precision="fp32")  # the same on every CI machine; bf16: test_precision
     return RunConfig(**{**values, **overrides})
 
 

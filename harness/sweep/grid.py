@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from algorithms.precision import resolve_precision
 from harness.config import RunConfig, build, to_dict
 from harness.errors import HarnessError, suggest
 from harness.registry import get_algo
@@ -122,11 +123,12 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
                                      f"the same trial id {tid!r}; rename one of the files")
                 continue  # the same trial listed twice
             seen[tid] = demos
+            device = "cuda" if sweep.resources.gpu > 0 else "cpu"
             run = RunConfig(
                 algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
                 eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,
                 checkpoint_every=budget.checkpoint_every, threads=sweep.resources.cpu,
-                device="cuda" if sweep.resources.gpu > 0 else "cpu", precision=sweep.precision,
+                device=device, precision=resolve_precision(sweep.precision, device),
             )
             trials.append(Trial(tid, algo, task, demos, seed, variant.name, _plain(overrides), run))
     unused = [p for p in (*budget.scale, *budget.cap) if p not in used_patterns]

@@ -20,7 +20,7 @@ seeds × variants, with per-algorithm parameters, step budgets and the resources
     budgets:                        # change the built-in budgets (below) key by key, or add one
       smoke: {steps: 2000}
     resources: {cpu: 1, gpu: 0}     # per trial; torch uses `cpu` threads
-    precision: fp32                 # of the updates: fp32, or bf16 (harness run --precision)
+    precision: auto                 # of the updates: auto, fp32 or bf16 (harness run --precision)
     max_trials: 2000                # a larger grid is refused unless raised here
 
 Budgets set the run length, the evaluation cadence and how a reduced budget shrinks the
@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from algorithms.precision import PRECISIONS
+from algorithms.precision import PRECISION_CHOICES
 from harness.config import read_yaml
 from harness.errors import ConfigError, HarnessError, suggest
 from harness.registry import ALGORITHMS
@@ -92,8 +92,9 @@ class Sweep:
     budget: str = "paper"
     budgets: dict[str, Budget] = field(default_factory=dict)
     resources: Resources = Resources()
-    precision: str = "fp32"
-    """precision of every trial's updates (``harness run --precision``)"""
+    precision: str = "auto"
+    """precision of every trial's updates (``harness run --precision``); ``auto`` is resolved once,
+    on the driver's machine, so every trial of a sweep runs at the same precision"""
     description: str = ""
     max_trials: int = MAX_TRIALS
     """the most trials the grid may have (a larger grid is refused unless the file raises this)"""
@@ -248,9 +249,9 @@ def read_sweep_file(name_or_path: str | Path) -> Sweep:
     if budget not in built:
         raise r.fail("budget", f"unknown budget {budget!r}.{suggest(budget, list(built))}")
 
-    precision = r.string(data.get("precision", "fp32"), "precision")
-    if precision not in PRECISIONS:
-        raise r.fail("precision", f"{precision!r} is not one of {', '.join(PRECISIONS)}")
+    precision = r.string(data.get("precision", "auto"), "precision")
+    if precision not in PRECISION_CHOICES:
+        raise r.fail("precision", f"{precision!r} is not one of {', '.join(PRECISION_CHOICES)}")
     res = r.keys(data.get("resources") or {}, "resources", ("cpu", "gpu"))
     resources = Resources(cpu=r.integer(res.get("cpu", 1), "resources.cpu", 1),
                           gpu=r.number(res.get("gpu", 0), "resources.gpu", 0))
