@@ -124,11 +124,14 @@ def probe(algo_name: str, task_name: str, overrides: dict[str, Any], demos: Demo
 
 def trial_seconds(rates: Rates, params: Any, steps: int, eval_every: int, eval_episodes: int,
                   episode_length: int = 1000) -> float:
-    """Wall time of one trial at these rates (evaluation episodes taken at full length)."""
+    """Wall time of one trial at these rates (evaluation episodes taken at full length): the
+    online steps, the evaluations on the ``eval_every`` grid and the final one, and for a method
+    with an offline phase its pre-training steps and the evaluation of the pre-trained policy."""
     total = steps / rates.env_steps
+    evaluations = steps // eval_every + 1
     if pretrain_steps(params) > 0:
         total += pretrain_steps(params) / rates.pretrain_steps
-    evaluations = steps // eval_every + 1
+        evaluations += 1  # ``pretrain/eval_return``
     return total + evaluations * eval_episodes * episode_length / rates.eval_steps
 
 

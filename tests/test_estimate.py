@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import pytest
 
 from harness.cli import main
+from harness.probe import Rates, trial_seconds
 from harness.sweep.estimate import wall_time
 from tests.test_sweep import write_sweep
 
@@ -55,3 +58,12 @@ def test_a_trials_memory_reservation_covers_its_full_buffer_twice():
     assert by_task["Hopper-v5"] < by_task["Ant-v5"]
     # BENCHMARKS.md measured 0.86 GiB peak for Ant with a full buffer: the reservation covers it
     assert by_task["Ant-v5"] > 0.86 * 2**30
+
+
+def test_a_trials_time_counts_every_evaluation_it_runs():
+    rates = Rates(env_steps=100.0, pretrain_steps=1000.0, eval_steps=10_000.0)
+    online, offline = SimpleNamespace(), SimpleNamespace(pretrain_steps=5000)
+    evaluation = 10 * 1000 / 10_000  # 10 full-length episodes
+    # 10 grid evaluations + the final one; with an offline phase also the pre-trained policy's.
+    assert trial_seconds(rates, online, 1000, 100, 10) == pytest.approx(10 + 11 * evaluation)
+    assert trial_seconds(rates, offline, 1000, 100, 10) == pytest.approx(10 + 5 + 12 * evaluation)
