@@ -394,6 +394,12 @@ def render(root: Path) -> str:
              "over a window of steps:", "",
              *comparison_table([("ours", ours), ("authors", reference)]), "",
              *curve_table([("ours", ours), ("authors", reference)]), "",
+             "What the gap is not: the update rule or the data it is served. On the same weights, batches and random draws "
+             "our update and the authors' agree to float32 rounding (`evidence/authors_update/`, checked by "
+             "`tests/test_authors_update.py`), and the buffers serve exactly what the environment and the demo file "
+             "gave (docs/algorithms.md, \"The same batch through both updates\"). What still differs is listed there: "
+             "time-limit truncation (theirs terminal), sampling with replacement, the four 1000-step demo ends, the "
+             "random streams; five reference runs of three seeds are the limit on the other side.", "",
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)
