@@ -58,6 +58,7 @@ ends at 31.1k so that it holds the authors' last evaluations (30.1k and 31.0k), 
 reference README's figures do; ours end at 30k"""
 GRID = 2000
 REFERENCE_FILE = "reference/authors_code_hopper_v5_expert.csv"
+AUTHORS_RUNS = "authors_runs"
 RETURN = "eval/return_mean"
 PRETRAINED = "pretrain/eval_return"
 """the return of the policy an offline phase produced, before online training (runs since it was logged)"""
@@ -94,11 +95,19 @@ def load_runs(root: Path) -> pd.DataFrame:
 
 
 def load_reference(root: Path) -> pd.DataFrame:
-    ref = pd.read_csv(root / REFERENCE_FILE)
+    """The authors' code: the steering repository's runs (``REFERENCE_FILE``) and every finished
+    run of their code made here (``AUTHORS_RUNS/*.csv``, written by ``evidence/authors_runs/run.py``)."""
+    files = [root / REFERENCE_FILE, *sorted((root / AUTHORS_RUNS).glob("*.csv"))]
+    frames = [pd.read_csv(f).assign(origin=str(f.relative_to(root))) for f in files]
+    names = [set(frame["run"]) for frame in frames]
+    if sum(map(len, names)) != len(set().union(*names)):
+        raise ValueError(f"two of {[str(f) for f in files]} name the same run")
+    ref = pd.concat(frames, ignore_index=True)
     return pd.DataFrame({"run": ref["run"], "source": "authors", "algo": "asilfd", "task": "Hopper-v5",
                          "demos": "expert", "seed": ref["seed"], "precision": "fp32", "hidden": "256×256",
                          "budget": ref.groupby("run")["step"].transform("max"),
-                         "step": ref["step"].astype(int), "return": ref["eval_return"].astype(float)})
+                         "step": ref["step"].astype(int), "return": ref["eval_return"].astype(float),
+                         "origin": ref["origin"]})
 
 
 # ---------------------------------------------------------------------- statistics
@@ -377,6 +386,15 @@ def optional_sweep(path: Path) -> SweepResults | None:
         return None  # committed but no evaluation yet
 
 
+def theirs_text(reference: pd.DataFrame) -> str:
+    made_here = sorted(set(reference.loc[reference["origin"] != REFERENCE_FILE, "run"]))
+    text = "the runs of `evidence/reference/` (provenance there)"
+    if made_here:
+        text += (f" and {len(made_here)} of their code made here ({', '.join(made_here)}: "
+                 "`evidence/authors_runs/`, provenance there)")
+    return text
+
+
 def render(root: Path) -> str:
     runs = load_runs(root / "check")
     reference = load_reference(root)
@@ -390,16 +408,17 @@ def render(root: Path) -> str:
              "## Our A-SILfD against the authors' code (Hopper-v5, expert demos)", "",
              f"Ours: `harness run --algo asilfd --task Hopper-v5 --demos expert --steps 30000 --threads 1` "
              f"(float32, defaults), seeds {seeds}. "
-             "Theirs: the runs of `evidence/reference/` (provenance there). Each run's mean evaluation return "
+             f"Theirs: {theirs_text(reference)}. Each run's mean evaluation return "
              "over a window of steps:", "",
              *comparison_table([("ours", ours), ("authors", reference)]), "",
              *curve_table([("ours", ours), ("authors", reference)]), "",
-             "What the gap is not: the update rule or the data it is served. On the same weights, batches and random draws "
-             "our update and the authors' agree to float32 rounding (`evidence/authors_update/`, checked by "
-             "`tests/test_authors_update.py`), and the buffers serve exactly what the environment and the demo file "
-             "gave (docs/algorithms.md, \"The same batch through both updates\"). What still differs is listed there: "
-             "time-limit truncation (theirs terminal), sampling with replacement, the four 1000-step demo ends, the "
-             "random streams; five reference runs of three seeds are the limit on the other side.", "",
+             "What the gap is not: the update rule or the data it is served. On the same weights, batches and "
+             "random draws our update and the authors' agree to float32 rounding (`evidence/authors_update/`, "
+             "checked by `tests/test_authors_update.py`), and the buffers serve exactly what the environment "
+             "and the demo file gave (docs/algorithms.md, \"The same batch through both updates\"). What still"
+             " differs is listed there: time-limit truncation (theirs terminal), sampling with replacement, "
+             "the four 1000-step demo ends, the random streams; five reference runs of three seeds are the "
+             "limit on the other side.", "",
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)

@@ -124,3 +124,22 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     paper = text.split("## The paper-text configuration")[1]
     assert "| 0k–20k | 3600 / 3610 / 3620 (3610) | 350 / 350 (350) |" in paper
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
+
+
+def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
+    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
+    (tmp_path / "reference").mkdir()
+    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    (tmp_path / evidence.AUTHORS_RUNS).mkdir()
+    rows = "".join(f"s40a,40,{step},{ret}\n" for step, ret in ((0, 20.0), (12000, 100.0), (18000, 300.0)))
+    (tmp_path / evidence.AUTHORS_RUNS / "s40a.csv").write_text("run,seed,step,eval_return\n" + rows)
+    reference = evidence.load_reference(tmp_path)
+    assert reference["run"].nunique() == 6 and set(reference.loc[reference["run"] == "s40a", "origin"]) == {
+        f"{evidence.AUTHORS_RUNS}/s40a.csv"}
+    write_run(tmp_path / "check", "h_fp32_10", 10, [300.0] * 15)
+    text = evidence.render(tmp_path)
+    assert "and 1 of their code made here (s40a: `evidence/authors_runs/`" in text
+    assert "authors 880 / 586 / 427 / 249 / 585 / 200 (mean 488)" in text  # s40a: mean(100, 300)
+    (tmp_path / evidence.AUTHORS_RUNS / "again.csv").write_text("run,seed,step,eval_return\n" + rows)
+    with pytest.raises(ValueError, match="name the same run"):
+        evidence.load_reference(tmp_path)
