@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.base import Batch, Metrics
+from algorithms.base import Batch, Metrics, Transition
 from algorithms.networks import CRITIC_INITS, Actor, CriticEnsemble, soft_update
 from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
 
@@ -71,6 +71,9 @@ class ActorCriticConfig:
     """capacity of the sample replay buffer B_m"""
     critic_init: str = "authors"
     """critic weights: 'authors' (normal σ = 1/(2√in), zero bias) or 'linear' (nn.Linear's)"""
+    truncation_terminal: bool = False
+    """fidelity switch: a time-limit truncation cuts the return like termination (no bootstrap), as
+    in the A-SILfD authors' gym-0.18 code, whose ``done`` was terminated or truncated"""
 
     def __post_init__(self) -> None:
         if not 1 <= self.num_target_critics <= self.num_critics:
@@ -152,6 +155,16 @@ class ActorCritic(OffPolicyAlgorithm):
             noise = self.rng.normal(0.0, self.cfg.exploration_noise * self.act_limit, self.act_dim)
             action = np.clip(action + noise, -self.act_limit, self.act_limit)
         return action
+
+    # ----------------------------------------------------------------- storing
+    def stored(self, transition: Transition) -> Transition:
+        """The transition as the buffers keep it: with ``truncation_terminal``, truncation is terminal."""
+        if self.cfg.truncation_terminal and transition.truncated:
+            return transition._replace(terminated=True)
+        return transition
+
+    def observe(self, transition: Transition) -> None:
+        super().observe(self.stored(transition))
 
     # ----------------------------------------------------------------- learning
     def ready(self) -> bool:

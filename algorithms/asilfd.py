@@ -99,7 +99,7 @@ class ASILfD(ActorCritic):
 
     def observe(self, transition: Transition) -> None:
         super().observe(transition)
-        self.trajectory.add(transition)
+        self.trajectory.add(self.stored(transition))
 
     def end_episode(self) -> None:
         episode_return = self.trajectory.episode_return

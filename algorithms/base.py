@@ -25,6 +25,7 @@ class Transition(NamedTuple):
     reward: float
     next_obs: np.ndarray
     terminated: bool  # the MDP ended: no bootstrap. Time-limit truncation is *not* terminal.
+    truncated: bool = False  # the episode was cut by the time limit after this step
 
 
 class Batch(NamedTuple):

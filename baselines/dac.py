@@ -77,7 +77,8 @@ class DAC(AdversarialImitation, TD3):
         t = transition
         next_obs = self.absorbing if t.terminated else self.with_flag(t.next_obs)
         absorbing_terminal = t.terminated and self.cfg.absorbing_terminal
-        super().observe(Transition(self.with_flag(t.obs), t.action, t.reward, next_obs, absorbing_terminal))
+        super().observe(Transition(self.with_flag(t.obs), t.action, t.reward, next_obs, absorbing_terminal,
+                                   t.truncated))
         if t.terminated:  # the absorbing self-loop; not an environment step
             self.replay.add(Transition(self.absorbing, self.no_action, 0.0, self.absorbing, absorbing_terminal))
 

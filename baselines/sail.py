@@ -107,7 +107,7 @@ class SAIL(AdversarialImitation, TD3):
 
     def observe(self, transition: Transition) -> None:
         super().observe(transition)
-        self.trajectory.add(transition)
+        self.trajectory.add(self.stored(transition))
 
     def end_episode(self) -> None:
         episode_return = self.trajectory.episode_return

@@ -39,7 +39,7 @@ class OnlineLoop:
         algo, obs = self.algo, self.obs
         action = algo.act(obs, explore=True)
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
-        algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated)))
+        algo.observe(Transition(obs, action, float(reward), next_obs, bool(terminated), bool(truncated)))
         with update_precision(self.device, self.precision):
             algo.update()
         self.obs = next_obs

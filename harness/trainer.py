@@ -216,7 +216,7 @@ class Trainer:
         self.clock.start()
         obs, _ = self.env.reset(seed=self.run.seed if self.episodes == 0 else None)
         while self.step < self.run.steps:
-            transition, truncated = self.act(obs)
+            transition = self.act(obs)
             self.store(transition)
             self.update()
             obs = transition.next_obs
@@ -224,7 +224,7 @@ class Trainer:
                 bar.update(self.step - bar.n)
             if self.on_progress is not None and self.step % PROGRESS_EVERY == 0:
                 self.on_progress(self.step)
-            if not (transition.terminated or truncated):
+            if not (transition.terminated or transition.truncated):
                 continue
             self.end_episode()
             if self.step >= self.next_eval:
@@ -259,13 +259,13 @@ class Trainer:
             self.pretrain_metrics["eval_return"] = float(np.mean(self.evaluation_returns(PRETRAINED_EVALUATION)))
         self.save_checkpoint()
 
-    def act(self, obs: np.ndarray) -> tuple[Transition, bool]:
-        """One exploring step in the environment: its transition, and whether it truncated."""
+    def act(self, obs: np.ndarray) -> Transition:
+        """One exploring step in the environment."""
         action = self.algo.act(obs, explore=True)
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
         self.step += 1
         self.clock.tick()
-        return Transition(obs, action, float(reward), next_obs, bool(terminated)), bool(truncated)
+        return Transition(obs, action, float(reward), next_obs, bool(terminated), bool(truncated))
 
     def store(self, transition: Transition) -> None:
         self.algo.observe(transition)

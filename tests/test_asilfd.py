@@ -98,11 +98,16 @@ def test_target_noise_is_clipped():
     assert (noise.abs() > 0.49).float().mean() > 0.9, "σ=100 clipped at 0.5: nearly all at the clip"
 
 
-def test_truncated_steps_bootstrap_terminated_steps_do_not():
-    agent = make()
-    agent.observe(Transition(np.zeros(OBS), np.zeros(ACT), 1.0, np.zeros(OBS), terminated=False))
-    agent.observe(Transition(np.zeros(OBS), np.zeros(ACT), 1.0, np.zeros(OBS), terminated=True))
-    assert agent.replay.terminals[:2].tolist() == [0.0, 1.0]
+@pytest.mark.parametrize("truncation_terminal", [False, True])
+def test_truncated_steps_bootstrap_terminated_steps_do_not(truncation_terminal):
+    """Unless ``truncation_terminal`` (the authors' old-gym ``done``) makes truncation terminal,
+    in B_m and in the trajectory that B_e would admit alike."""
+    agent = make(truncation_terminal=truncation_terminal)
+    for terminated, truncated in ((False, False), (True, False), (False, True)):
+        agent.observe(Transition(np.zeros(OBS), np.zeros(ACT), 1.0, np.zeros(OBS), terminated, truncated))
+    expected = [0.0, 1.0, float(truncation_terminal)]
+    assert agent.replay.terminals[:3].tolist() == expected
+    assert agent.trajectory.arrays()["terminals"].tolist() == expected
 
 
 @pytest.mark.parametrize("policy_loss", ["normalised", "raw"])

@@ -119,6 +119,13 @@ def test_only_termination_is_terminal(tmp_path, demos_dir, monkeypatch, time_lim
     trainer.train()
     terminated = [t for t, _ in recorder.flags]
     assert trainer.algo.replay.terminals[:300].tolist() == [float(t) for t in terminated]
+    if time_limit == 10:  # the authors' switch: truncation terminal too
+        switched = Trainer.create(run, {**TINY_PARAMS, "start_steps": 300, "truncation_terminal": True},
+                                  tmp_path / "switched", progress=False)
+        switched.env = recorder_switched = RecordEnds(switched.env)
+        switched.train()
+        ends = [float(te or tr) for te, tr in recorder_switched.flags]
+        assert switched.algo.replay.terminals[:300].tolist() == ends and sum(ends) == switched.episodes
     truncated_only = sum(tr and not te for te, tr in recorder.flags)
     if time_limit == 10:  # random actions rarely fall within 10 steps: mostly truncations
         assert truncated_only >= 20 and trainer.episodes == 30
