@@ -62,6 +62,8 @@ AUTHORS_RUNS = "authors_runs"
 RETURN = "eval/return_mean"
 PRETRAINED = "pretrain/eval_return"
 """the return of the policy an offline phase produced, before online training (runs since it was logged)"""
+OPTIONAL_COLUMNS = {"pretrained": PRETRAINED, "insertions": "buffer/insertions", "size_e": "buffer/size_e"}
+"""metrics a run may log (nan where it does not): A-SILfD's B_e admissions so far and its size"""
 
 
 # ---------------------------------------------------------------------- loading
@@ -77,7 +79,8 @@ def read_run(run_dir: Path) -> pd.DataFrame:
         "demos": run["demos"], "seed": int(run["seed"]), "precision": run.get("precision", "fp32"),
         "hidden": hidden, "budget": int(run["steps"]),
         "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
-        "pretrained": metrics[PRETRAINED].astype(float) if PRETRAINED in metrics else np.nan,
+        **{name: metrics[column].astype(float) if column in metrics else np.nan
+           for name, column in OPTIONAL_COLUMNS.items()},
     })
 
 
@@ -90,7 +93,7 @@ def load_runs(root: Path) -> pd.DataFrame:
         if (run_dir / METRICS_FILE).is_file() and read_status(run_dir)["status"] == "finished":
             frames.append(read_run(run_dir))
     columns = ["run", "source", "algo", "task", "method", "demos", "seed", "precision", "hidden", "budget", "step",
-               "return", "pretrained"]
+               "return", *OPTIONAL_COLUMNS]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
 
 
@@ -231,6 +234,43 @@ def precision_block(runs: pd.DataFrame, task: str, level: str = "###") -> list[s
         lines.append(f"| {name} | {len(scores[0])} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
                      f"{mean[0]:.3f} [{mean[1]:.3f}, {mean[2]:.3f}] |")
     return [*lines, "", *curve_table([("bf16", bf16), ("fp32", fp32)]), ""]
+
+
+def admissions_text(runs: pd.DataFrame) -> str:
+    first = runs[runs["insertions"] > 0].groupby("seed")["step"].min()
+    if first.empty:
+        return "None of our runs above admitted an episode into B_e."
+    return (f"In {len(first)} of our {runs['seed'].nunique()} runs above B_e first admits an episode before the end "
+            f"(seeds {', '.join(map(str, first.index))}: at the evaluations of steps "
+            f"{', '.join(f'{s:,}' for s in first)}), so the bug changes their data from there on.")
+
+
+def trajectory_bug_block(default: pd.DataFrame, bug: pd.DataFrame) -> list[str]:
+    """The authors' trajectory-buffer bug against our default, seed by seed. A seed's two runs are
+    identical until B_e first admits an episode (the bug changes what an admission moves), so
+    the pairs differ only in what comes after it."""
+    if bug.empty:
+        return ["No finished run in `evidence/trajectory_bug/` yet.", ""]
+    lo, hi = WINDOWS[-1]
+    lines = ["| seed | first admission into B_e (evaluation step) | B_e at the end, default / bug | "
+             f"{window(lo, hi)} default | bug | bug − default |", "|---|---|---|---|---|---|"]
+    diffs = []
+    for seed, with_bug in bug.groupby("seed"):
+        mine = default[default["seed"] == seed]
+        admitted = mine.loc[mine["insertions"] > 0, "step"]
+        first = f"{admitted.min():,}" if len(admitted) else "none"
+        a, b = window_means(mine, lo, hi), window_means(with_bug, lo, hi)
+        if a.empty:
+            lines.append(f"| {seed} | – | – | (no default run) | {fmt(b.iloc[0])} | – |")
+            continue
+        diffs.append(b.iloc[0] - a.iloc[0])
+        lines.append(f"| {seed} | {first} | {fmt(mine['size_e'].iloc[-1])} / {fmt(with_bug['size_e'].iloc[-1])} "
+                     f"| {fmt(a.iloc[0])} | {fmt(b.iloc[0])} | {fmt(diffs[-1])} |")
+    if len(diffs) >= 2:
+        mean, d_lo, d_hi = interval_estimate([np.asarray(diffs)], mean_of)
+        lines += ["", f"Mean paired difference (bug − default) over {len(diffs)} seeds: {fmt(mean)} "
+                  f"[{fmt(d_lo)}, {fmt(d_hi)}] (bootstrap over seeds)."]
+    return [*lines, ""]
 
 
 def normalised_scores(frame: pd.DataFrame, task: str) -> list[np.ndarray]:
@@ -418,7 +458,14 @@ def render(root: Path) -> str:
              "and the demo file gave (docs/algorithms.md, \"The same batch through both updates\"). What still"
              " differs is listed there: time-limit truncation (theirs terminal), sampling with replacement, "
              "the four 1000-step demo ends, the random streams; five reference runs of three seeds are the "
-             "limit on the other side.", "",
+             "limit on the other side (and the trajectory-buffer bug of theirs, below).", "",
+             "### The authors' trajectory-buffer bug, seed by seed", "",
+             "Their code clears the episode buffer only when an episode is admitted into B_e, so the first "
+             "admission also moves every earlier online transition (random start-step actions included) into "
+             "B_e; ours admits the episode alone (`authors_trajectory_bug: true` reproduces theirs). "
+             f"{admissions_text(ours)} Same command with `--set authors_trajectory_bug=true` "
+             "(`evidence/trajectory_bug/`):", "",
+             *trajectory_bug_block(ours, load_runs(root / "trajectory_bug")),
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)

@@ -15,14 +15,16 @@ from reports import evidence
 
 
 def write_run(root: Path, name: str, seed: int, returns: list[float], precision: str = "fp32",
-              task: str = "Hopper-v5", finished: bool = True, algo: str = "asilfd") -> None:
+              task: str = "Hopper-v5", finished: bool = True, algo: str = "asilfd",
+              **columns: list[float]) -> None:
     run_dir = root / name
     run_dir.mkdir(parents=True)
     config = {"run": {"algo": algo, "task": task, "demos": "expert", "seed": seed, "steps": 30000,
                       "precision": precision}, "params": {"hidden": [256, 256]}}
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
     steps = [2000 * (i + 1) + 37 for i in range(len(returns))]
-    pd.DataFrame({"step": steps, "eval/return_mean": returns}).to_csv(run_dir / "metrics.csv", index=False)
+    metrics = {"step": steps, "eval/return_mean": returns, **{k.replace("__", "/"): v for k, v in columns.items()}}
+    pd.DataFrame(metrics).to_csv(run_dir / "metrics.csv", index=False)
     status = {"status": "finished" if finished else "running", "step": steps[-1]}
     (run_dir / "status.json").write_text(json.dumps(status))
 
@@ -143,3 +145,22 @@ def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
     (tmp_path / evidence.AUTHORS_RUNS / "again.csv").write_text("run,seed,step,eval_return\n" + rows)
     with pytest.raises(ValueError, match="name the same run"):
         evidence.load_reference(tmp_path)
+
+
+def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(tmp_path):
+    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
+    (tmp_path / "reference").mkdir()
+    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    admitted = [0.0] * 10 + [1.0] * 5  # B_e's first admission shows at the 11th evaluation (22,037)
+    for seed, level in ((10, 300.0), (20, 500.0)):
+        write_run(tmp_path / "check", f"d{seed}", seed, [level] * 15, buffer__insertions=admitted,
+                  buffer__size_e=[3996.0] * 10 + [4600.0] * 5)
+        write_run(tmp_path / "trajectory_bug", f"b{seed}", seed, [level] * 10 + [level + 100] * 5,
+                  buffer__insertions=admitted, buffer__size_e=[3996.0] * 10 + [25000.0] * 5)
+    text = evidence.render(tmp_path)
+    # 20k–31.1k holds evaluations 10–15 (20,037 … 30,037): the bug run is +100 in 5 of its 6
+    assert "| 10 | 22,037 | 4600 / 25000 | 300 | 383 | 83 |" in text
+    assert "| 20 | 22,037 | 4600 / 25000 | 500 | 583 | 83 |" in text
+    assert "Mean paired difference (bug − default) over 2 seeds: 83 [83, 83]" in text
+    assert ("In 2 of our 2 runs above B_e first admits an episode before the end (seeds 10, 20: at the "
+            "evaluations of steps 22,037, 22,037)") in text
