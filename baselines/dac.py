@@ -52,6 +52,12 @@ class DACConfig(DiscriminatorConfig, TD3Config):
     """store the transitions into and out of s_a as terminal, as the authors' td3dac does (so the
     critic never bootstraps into s_a and r_D > 0 rewards survival); False: the paper's Sec. 4.2"""
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.truncation_terminal:  # its episode ends are the absorbing state's business
+            raise ValueError("truncation_terminal does not apply to dac: a termination leads into the absorbing "
+                             "state and a time-limit truncation bootstraps (DAC's Sec. 4.2)")
+
 
 class DAC(AdversarialImitation, TD3):
     name = "dac"
@@ -77,8 +83,7 @@ class DAC(AdversarialImitation, TD3):
         t = transition
         next_obs = self.absorbing if t.terminated else self.with_flag(t.next_obs)
         absorbing_terminal = t.terminated and self.cfg.absorbing_terminal
-        super().observe(Transition(self.with_flag(t.obs), t.action, t.reward, next_obs, absorbing_terminal,
-                                   t.truncated))
+        super().observe(Transition(self.with_flag(t.obs), t.action, t.reward, next_obs, absorbing_terminal))
         if t.terminated:  # the absorbing self-loop; not an environment step
             self.replay.add(Transition(self.absorbing, self.no_action, 0.0, self.absorbing, absorbing_terminal))
 

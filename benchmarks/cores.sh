@@ -20,9 +20,10 @@ echo "|---|---|---|---|"
 for precision in fp32 bf16; do
   rate=$(one "$N" "$precision" | tr -d ' ')
   echo "| $precision | 1 process × $N threads | $rate | $rate |"
-  dir=$(mktemp -d)
-  for i in $(seq "$N"); do one 1 "$precision" > "$dir/$i" & done
-  wait
+  dir=$(mktemp -d) pids=()
+  for i in $(seq "$N"); do one 1 "$precision" > "$dir/$i" & pids+=($!); done
+  for pid in "${pids[@]}"; do wait "$pid"; done  # set -e: a failed process stops the script
+  for f in "$dir"/*; do [ -s "$f" ] || { echo "a process printed no rate ($f)" >&2; exit 1; }; done
   rates=$(cat "$dir"/* | tr -d ' ' | paste -sd' ')
   total=$(echo "$rates" | tr ' ' '\n' | awk '{s += $1} END {printf "%.1f", s}')
   echo "| $precision | $N processes × 1 thread | $rates | $total |"

@@ -450,6 +450,7 @@ def read_run_config(run_dir: Path) -> tuple[RunConfig, Any]:
     data = read_yaml(config)
     if not isinstance(data.get("run"), dict) or not isinstance(data.get("params"), dict):
         raise ConfigError(f"{config} is not a run config: it needs 'run' and 'params' mappings")
-    run = build(RunConfig, data["run"], where=str(config))
+    # A run written before precision "auto" became the default ran in fp32 and keeps it.
+    run = build(RunConfig, {"precision": "fp32", **data["run"]}, where=str(config))
     params = build(get_algo(run.algo).cls.Config, data["params"], where=f"{config} params")
     return run, params

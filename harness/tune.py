@@ -176,7 +176,7 @@ class Tuning:
         self.out = Path(options.out) if options.out else tuned_file(self.key, space=self.space.name)
         self.settings = {"space": self.space.name, "tasks": [t.env_id for t in self.tasks], "seeds": self.seeds,
                          "demos": options.demos, "seed": options.seed, "budget": options.budget, "steps": steps,
-                         "fixed": self.fixed}
+                         "fixed": self.fixed, "precision": self.run.precision}
 
     @property
     def runs(self) -> list[tuple[str, int]]:
@@ -212,6 +212,10 @@ class Tuning:
         if "tasks" not in stored:  # a λ study of one task and one seed, from before spaces
             stored = {**stored, "space": "lambda", "tasks": [stored.get("task")], "seeds": [stored.get("seed")],
                       "fixed": {stored.get("task"): stored.get("fixed")}}
+        # A resumed study keeps the precision it started with (before `auto` existed: fp32).
+        self.run = replace(self.run, precision=stored.get("precision", "fp32"))
+        self.settings["precision"] = self.run.precision
+        stored = {**stored, "precision": self.run.precision}
         if stored != {**stored, **self.settings}:
             diff = sorted(k for k in self.settings if stored.get(k) != self.settings[k])
             raise HarnessError(f"{self.dir} was tuned with other settings ({', '.join(diff)}: "

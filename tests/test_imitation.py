@@ -446,6 +446,7 @@ def test_resume_equals_an_uninterrupted_run(algo, tmp_path, demos_dir):
 @pytest.mark.parametrize("algo, setting, needle", [
     ("dac", "grad_penalty=-1", "grad_penalty must be 0 or more"),
     ("dac", "disc_every=0", "disc_every must be at least 1"),
+    ("dac", "truncation_terminal=true", "truncation_terminal does not apply to dac"),
     ("opolo", "alpha=-0.5", "alpha must be 0 or more"),
     ("opolo", "idm_lr=0", "idm_lr must be positive"),
     ("sail", "teacher_ratio=1.0", "teacher_ratio must be in [0, 1)"),

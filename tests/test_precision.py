@@ -156,3 +156,14 @@ def test_a_run_and_a_sweep_record_what_auto_resolved_to(tmp_path, demos_dir, mon
     sweep = load_sweep(write_sweep(tmp_path / "tiny.yaml"))
     assert sweep.precision == "auto"
     assert {t.run.precision for t in expand(sweep, "tiny")} == {resolved}
+
+
+def test_a_resumed_run_keeps_its_precision_and_an_old_config_means_fp32(tmp_path, demos_dir, monkeypatch):
+    monkeypatch.setattr(precision, "cpu_flags", lambda: {"avx512_bf16"})
+    train(tiny_run(demos_dir, steps=200, eval_every=200, eval_episodes=1, precision="fp32"), tmp_path / "r")
+    resumed = Trainer.resume(tmp_path / "r", steps=300, progress=False)
+    resumed.lock.release()
+    assert resumed.run.precision == "fp32" and read_run_config(tmp_path / "r")[0].precision == "fp32"
+    config = tmp_path / "r" / "config.yaml"  # a run written before `auto` existed has no precision key
+    config.write_text("\n".join(line for line in config.read_text().splitlines() if "precision:" not in line))
+    assert read_run_config(tmp_path / "r")[0].precision == "fp32"

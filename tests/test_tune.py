@@ -275,6 +275,7 @@ def test_a_lambda_study_from_before_spaces_resumes(tmp_path):
     legacy = {k: tuning.settings[k] for k in ("demos", "seed", "budget", "steps")}
     old.set_user_attr("settings", {**legacy, "task": "Hopper-v5", "fixed": tuning.fixed["Hopper-v5"]})
     assert tuning.study(resume=True).study_name == "lambda"
+    assert tuning.run.precision == "fp32", "a study from before precision auto ran, and goes on, in fp32"
     other = Tuning(TuneOptions(task="Hopper-v5", seeds=[10, 20], storage=str(tmp_path)))
     with pytest.raises(HarnessError, match=r"was tuned with other settings \(seeds: \[\[10\]\]\)"):
         other.study(resume=True)

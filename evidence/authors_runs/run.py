@@ -18,7 +18,8 @@ thread. Three things around it are ours, each the thinnest stand-in for what it 
   ``opolo_expert`` npz with this harness's reader (no pickle): the 11 observation columns
   (the time feature dropped), 4000 transitions, ``done`` = 1 at each episode's last step
   — what their pickle holds (docs/algorithms.md, the audit);
-- their ``evaluate`` is wrapped to append (step, mean return) to ``--out`` as it goes.
+- their ``evaluate`` is wrapped to append (step, mean return) to ``--out``.partial as it goes;
+  the file takes its name when the run has finished, so an unfinished run is never pooled.
 
 No tensorboard writer and no model files (``args.save`` False). The run stops where theirs
 would with ``num_steps = --steps``: at the first episode end past it.
@@ -105,7 +106,8 @@ def main() -> None:
     configs = argparse.Namespace(**configs)
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    out = args.out.open("w", newline="")
+    partial = args.out.with_name(args.out.name + ".partial")  # renamed once the run has finished
+    out = partial.open("w", newline="")
     writer = csv.writer(out)
     writer.writerow(["run", "seed", "step", "eval_return"])
     evaluate = theirs.evaluate
@@ -132,6 +134,7 @@ def main() -> None:
     eval_envs.seed(args.seed)
     theirs.a_silfd_trainer(run_args, configs, train_envs, eval_envs)
     out.close()
+    partial.replace(args.out)
 
 
 if __name__ == "__main__":

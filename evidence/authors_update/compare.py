@@ -1,8 +1,8 @@
 """Our A-SILfD update against the authors' on the same weights, batches and random draws.
 
 Both update rules start from one set of weights (a seeded numpy generator, so anyone can
-rebuild them), take the same four mini-batches (B = 256: 192 "online" and 64 "demonstration"
-rows, some terminal), and draw the same target-policy noise and the same random target critics
+rebuild them), take the same four mini-batches (B = 256 random transitions, about 5% of them
+terminal), and draw the same target-policy noise and the same random target critics
 (ours draws them from ``torch.randn`` / ``torch.randperm``, theirs from ``torch.randn_like`` /
 ``np.random.permutation``; both are replaced here by the same fixed arrays). Four updates make
 four critic steps and two actor + target steps (policy delay 2), at λ = 0.9 (ours: 5000 env
