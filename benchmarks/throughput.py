@@ -33,7 +33,8 @@ from torch import nn
 from algorithms.networks import CriticEnsemble, mlp
 from algorithms.precision import PRECISIONS
 from harness.demos import load_demos
-from harness.probe import warm_online_loop
+from harness.demos.errors import MissingDemos
+from harness.probe import random_demos, warm_online_loop
 from harness.registry import ALGORITHMS
 from harness.tasks import get_task
 
@@ -109,7 +110,10 @@ def env_steps_rate(algo_name: str, overrides: dict, steps: int, repeats: int, th
     torch.set_flush_denormal(True)  # as the trainer does
     task = get_task("Hopper-v5")
     params = ALGORITHMS[algo_name].make_config(task, overrides)
-    demos = load_demos("expert", task)
+    try:
+        demos = load_demos("expert", task)
+    except MissingDemos:  # the step's speed does not depend on what the demos hold
+        demos = random_demos(task.env_id)
     rates = []
     for repeat in range(repeats):
         loop = warm_online_loop(algo_name, task.env_id, params, demos, repeat, precision, device, start_steps=300)
