@@ -465,7 +465,8 @@ def render(root: Path) -> str:
              "and the demo file gave (docs/algorithms.md, \"The same batch through both updates\"). What still"
              " differs is listed there: time-limit truncation (theirs terminal), sampling with replacement, "
              "the four 1000-step demo ends, the random streams, and their trajectory-buffer bug (below). On "
-             "their side, the reference runs are few: five, of three seeds.", "",
+             f"their side there are only {reference['run'].nunique()} runs, of "
+             f"{reference['seed'].nunique()} seeds.", "",
              "### The authors' trajectory-buffer bug, seed by seed", "",
              "Their code clears the episode buffer only when an episode is admitted into B_e, so the first "
              "admission also moves every earlier online transition (random start-step actions included) into "
