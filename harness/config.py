@@ -185,5 +185,5 @@ def read_config_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
         if data:
             raise ConfigError(f"config file {path}: run keys go either under 'run' or at the top level, "
                               f"not both (found {', '.join(map(repr, data))} beside 'run')")
-        data = run
+        data = {"precision": "fp32", **run}  # a run from before precision "auto" ran in fp32
     return data, params

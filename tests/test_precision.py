@@ -13,6 +13,7 @@ from algorithms.asilfd import ASILfD
 from algorithms.base import Batch
 from algorithms.precision import cpu_flags, resolve_precision, update_precision
 from harness.cli import main
+from harness.config import read_config_file
 from harness.registry import get_algo
 from harness.sweep.grid import expand, load_sweep
 from harness.tasks import get_task
@@ -167,3 +168,4 @@ def test_a_resumed_run_keeps_its_precision_and_an_old_config_means_fp32(tmp_path
     config = tmp_path / "r" / "config.yaml"  # a run written before `auto` existed has no precision key
     config.write_text("\n".join(line for line in config.read_text().splitlines() if "precision:" not in line))
     assert read_run_config(tmp_path / "r")[0].precision == "fp32"
+    assert read_config_file(config)[0]["precision"] == "fp32"  # `harness run --config` of it
