@@ -51,7 +51,6 @@ from typing import Any
 
 from algorithms.precision import resolve_precision
 from harness.config import RunConfig, parse_overrides
-from harness.device import resolve_device
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
 from harness.rundir import CONFIG_FILE
@@ -159,6 +158,8 @@ class Tuning:
             checkpoint_every=budget.checkpoint_every, threads=threads,
         )
         # ``auto`` resolved here, on the driver, so every trial of the study runs at one precision.
+        from harness.device import resolve_device  # torch
+
         device_type = resolve_device(self.run.device).type
         self.run = replace(self.run, precision=resolve_precision(self.run.precision, device_type))
         fixed = parse_overrides(options.fixed)

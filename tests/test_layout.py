@@ -75,12 +75,13 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     """A project module imported inside a function would hide a cycle or a start-up cost; only
     the command modules defer the modules that pull in Ray or torch, and say so."""
     deferred_ok = {  # importer → project modules it may import inside functions
-        "harness.cli": {"harness.trainer", "harness.registry", "harness.run_tracking"},  # torch, mlflow
+        "harness.cli": {"harness.trainer", "harness.registry", "harness.run_tracking",  # torch, mlflow
+                        "harness.device"},  # torch, for --dry-run's precision
         "harness.algos": {"harness.registry"},  # torch
         "harness.evaluate": {"harness.registry", "harness.trainer"},  # torch
         "harness.sweep.cli": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
         "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf", "reports.runs"},  # pandas
-        "harness.tune": {"harness.registry", "harness.trainer",  # torch
+        "harness.tune": {"harness.registry", "harness.trainer", "harness.device",  # torch
                          "harness.sweep.driver"},  # Ray: only with --parallel
     }
     modules = project_modules()
