@@ -15,7 +15,7 @@ from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
-from algorithms.precision import PRECISION_CHOICES, resolve_precision
+from algorithms.precision import PRECISION_CHOICES
 from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
 from harness.errors import HarnessError
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
@@ -107,9 +107,9 @@ def main_run(args: argparse.Namespace) -> int:
         run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
         out = args.out or Path("runs") / run_id
         if args.dry_run:
-            from harness.device import resolve_device  # imports torch: not for `harness --help`
+            from harness.device import with_resolved_precision  # imports torch: not for `harness --help`
 
-            run = replace(run, precision=resolve_precision(run.precision, resolve_device(run.device).type))
+            run = with_resolved_precision(run)
             params = get_algo(run.algo).make_config(get_task(run.task), overrides)
             print(f"# run directory: {out}\n{config_text(run, params)}", end="")
             return 0

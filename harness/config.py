@@ -185,5 +185,11 @@ def read_config_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
         if data:
             raise ConfigError(f"config file {path}: run keys go either under 'run' or at the top level, "
                               f"not both (found {', '.join(map(repr, data))} beside 'run')")
-        data = {"precision": "fp32", **run}  # a run from before precision "auto" ran in fp32
+        data = recorded_run_keys(run)
     return data, params
+
+
+def recorded_run_keys(run: dict[str, Any]) -> dict[str, Any]:
+    """A run's own recorded ``run`` mapping: one written before precision ``auto`` became the
+    default has no precision key, and ran (so goes on) in fp32."""
+    return {"precision": "fp32", **run}

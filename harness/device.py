@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import torch
 
-from harness.config import DEVICE_HELP, DEVICE_PATTERN
+from algorithms.precision import resolve_precision
+from harness.config import DEVICE_HELP, DEVICE_PATTERN, RunConfig
 from harness.errors import HarnessError
+
+
+def with_resolved_precision(run: RunConfig) -> RunConfig:
+    """``run`` with precision ``auto`` resolved for the device it trains on here."""
+    return replace(run, precision=resolve_precision(run.precision, resolve_device(run.device).type))
 
 
 def resolve_device(name: str) -> torch.device:

@@ -25,11 +25,11 @@ import torch
 from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
-from algorithms.precision import resolve_precision, update_precision
+from algorithms.precision import update_precision
 from harness import validate
-from harness.config import RunConfig, build, config_text, read_yaml
+from harness.config import RunConfig, build, config_text, read_yaml, recorded_run_keys
 from harness.demos import ensure_demos
-from harness.device import resolve_device
+from harness.device import resolve_device, with_resolved_precision
 from harness.envs import make_env, run_episode
 from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
@@ -104,7 +104,7 @@ class Trainer:
         on_progress: Callable[[int], None] | None = None,
     ):
         self.device = resolve_device(run.device)
-        run = replace(run, precision=resolve_precision(run.precision, self.device.type))
+        run = with_resolved_precision(run)
         self.run, self.params, self.run_dir = run, params, Path(run_dir)
         self.task = get_task(run.task)
         self.entry = get_algo(run.algo)
@@ -450,7 +450,6 @@ def read_run_config(run_dir: Path) -> tuple[RunConfig, Any]:
     data = read_yaml(config)
     if not isinstance(data.get("run"), dict) or not isinstance(data.get("params"), dict):
         raise ConfigError(f"{config} is not a run config: it needs 'run' and 'params' mappings")
-    # A run written before precision "auto" became the default ran in fp32 and keeps it.
-    run = build(RunConfig, {"precision": "fp32", **data["run"]}, where=str(config))
+    run = build(RunConfig, recorded_run_keys(data["run"]), where=str(config))
     params = build(get_algo(run.algo).cls.Config, data["params"], where=f"{config} params")
     return run, params

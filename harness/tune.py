@@ -49,7 +49,6 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from algorithms.precision import resolve_precision
 from harness.config import RunConfig, parse_overrides
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
@@ -158,10 +157,9 @@ class Tuning:
             checkpoint_every=budget.checkpoint_every, threads=threads,
         )
         # ``auto`` resolved here, on the driver, so every trial of the study runs at one precision.
-        from harness.device import resolve_device  # torch
+        from harness.device import with_resolved_precision  # torch
 
-        device_type = resolve_device(self.run.device).type
-        self.run = replace(self.run, precision=resolve_precision(self.run.precision, device_type))
+        self.run = with_resolved_precision(self.run)
         fixed = parse_overrides(options.fixed)
         bad = [k for k in fixed if self.space.owns(k) or k in (TUNED_KEY, "lambda")]
         if bad:

@@ -236,8 +236,13 @@ def precision_block(runs: pd.DataFrame, task: str, level: str = "###") -> list[s
     return [*lines, "", *curve_table([("bf16", bf16), ("fp32", fp32)]), ""]
 
 
+def first_admissions(runs: pd.DataFrame) -> pd.Series:
+    """Per seed, the first evaluation step at which B_e had admitted an episode (seeds with none left out)."""
+    return runs[runs["insertions"] > 0].groupby("seed")["step"].min()
+
+
 def admissions_text(runs: pd.DataFrame) -> str:
-    first = runs[runs["insertions"] > 0].groupby("seed")["step"].min()
+    first = first_admissions(runs)
     if first.empty:
         return "None of our runs above admitted an episode into B_e."
     return (f"In {len(first)} of our {runs['seed'].nunique()} runs above B_e first admits an episode before the end "
@@ -254,13 +259,12 @@ def trajectory_bug_block(default: pd.DataFrame, bug: pd.DataFrame) -> list[str]:
     lo, hi = WINDOWS[-1]
     lines = ["| seed | first admission into B_e (evaluation step) | B_e at the end, default / bug | "
              f"{window(lo, hi)} default | bug | bug − default |", "|---|---|---|---|---|---|"]
-    diffs = []
+    diffs, admitted = [], first_admissions(default)
     for seed, with_bug in bug.groupby("seed"):
         mine = default[default["seed"] == seed]
         if max(mine["run"].nunique(), with_bug["run"].nunique()) > 1:
             raise ValueError(f"seed {seed}: more than one run of a kind ({sorted({*mine['run'], *with_bug['run']})})")
-        admitted = mine.loc[mine["insertions"] > 0, "step"]
-        first = f"{admitted.min():,}" if len(admitted) else "none"
+        first = f"{admitted[seed]:,}" if seed in admitted else "none"
         a, b = window_means(mine, lo, hi), window_means(with_bug, lo, hi)
         if a.empty:
             lines.append(f"| {seed} | – | – | (no default run) | {fmt(b.iloc[0])} | – |")

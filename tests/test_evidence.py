@@ -29,6 +29,13 @@ def write_run(root: Path, name: str, seed: int, returns: list[float], precision:
     (run_dir / "status.json").write_text(json.dumps(status))
 
 
+def copy_reference(root: Path) -> None:
+    """The committed reference runs of the authors' code, into a fabricated evidence folder."""
+    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
+    (root / "reference").mkdir()
+    (root / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+
+
 def test_window_means_average_each_runs_points_inside_the_window():
     frame = pd.DataFrame({"run": ["a"] * 4 + ["b"] * 2, "step": [9000, 10000, 15000, 20001, 12000, 19000],
                           "return": [1.0, 2.0, 4.0, 100.0, 10.0, 20.0]})
@@ -54,9 +61,7 @@ def test_curve_bins_evaluations_onto_the_grid_and_averages_across_runs():
 
 
 def test_render_reads_only_finished_runs_and_reports_both_comparisons(tmp_path):
-    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
-    (tmp_path / "reference").mkdir()
-    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    copy_reference(tmp_path)
     for seed, level in ((10, 300.0), (20, 400.0), (30, 500.0)):
         for precision in ("fp32", "bf16"):
             write_run(tmp_path / "check", f"h_{precision}_{seed}", seed, [level] * 15, precision)
@@ -72,9 +77,7 @@ def test_render_reads_only_finished_runs_and_reports_both_comparisons(tmp_path):
 
 
 def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd_first(tmp_path):
-    (tmp_path / "reference").mkdir()
-    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
-    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    copy_reference(tmp_path)
     for seed in (10, 20):
         write_run(tmp_path / "check", f"asilfd_Hopper-v5_expert_fp32_s{seed}", seed, [700.0] * 15)
         write_run(tmp_path / "baselines", f"dac_Hopper-v5_expert_s{seed}", seed, [35.0] * 15, algo="dac")
@@ -102,9 +105,7 @@ def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Ho
 
 
 def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(tmp_path):
-    (tmp_path / "reference").mkdir()
-    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
-    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    copy_reference(tmp_path)
     levels = {"asilfd": 3600.0, "redq_lfd": 2100.0, "redq_bc": 2100.0, "redq": 700.0}
     for algo, level in levels.items():
         for k, seed in enumerate((10, 20, 30)):
@@ -129,9 +130,7 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
 
 
 def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
-    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
-    (tmp_path / "reference").mkdir()
-    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    copy_reference(tmp_path)
     (tmp_path / evidence.AUTHORS_RUNS).mkdir()
     rows = "".join(f"s40a,40,{step},{ret}\n" for step, ret in ((0, 20.0), (12000, 100.0), (18000, 300.0)))
     (tmp_path / evidence.AUTHORS_RUNS / "s40a.csv").write_text("run,seed,step,eval_return\n" + rows)
@@ -148,9 +147,7 @@ def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
 
 
 def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(tmp_path):
-    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
-    (tmp_path / "reference").mkdir()
-    (tmp_path / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+    copy_reference(tmp_path)
     admitted = [0.0] * 10 + [1.0] * 5  # B_e's first admission shows at the 11th evaluation (22,037)
     for seed, level in ((10, 300.0), (20, 500.0)):
         write_run(tmp_path / "check", f"d{seed}", seed, [level] * 15, buffer__insertions=admitted,

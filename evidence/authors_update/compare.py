@@ -98,7 +98,10 @@ def run_ours(inputs: dict) -> dict:
     agent = ASILfD(OBS_DIM, ACT_DIM, 1.0, ASILfDConfig(), seed=0)
     agent.env_steps = 5000  # λ = 1 − 0.02 · 5 = 0.9
     assert abs(agent.lam - LAMBDA) < 1e-12, agent.lam
-    state = lambda weights: {k: torch.as_tensor(v) for k, v in weights.items()}  # noqa: E731
+
+    def state(weights: dict) -> dict:
+        return {k: torch.as_tensor(v) for k, v in weights.items()}
+
     for module in (agent.actor, agent.actor_target):
         module.load_state_dict(state(inputs["actor"]))
     for module in (agent.critics, agent.critics_target):
