@@ -154,6 +154,18 @@ class Algorithm(ABC):
 
     name: str = ""
     uses_demos: bool = False
+    COMPILABLE: tuple[str, ...] = ()
+    """methods ``compile_update`` wraps in ``torch.compile``: only those measured to pay for
+    their compile time (BENCHMARKS.md, ``benchmarks/compile.py``)"""
+
+    def compile_update(self) -> None:
+        """``harness run --compile``: the ``COMPILABLE`` methods through inductor. The random
+        draws inside them still come from the method's generators, in the same order."""
+        if not self.COMPILABLE:
+            raise ValueError(f"{self.name or type(self).__name__} has no update part that torch.compile "
+                             "was measured to speed up (--compile: the TD3 family)")
+        for name in self.COMPILABLE:
+            setattr(self, name, torch.compile(getattr(self, name), dynamic=False))
 
     @abstractmethod
     def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:

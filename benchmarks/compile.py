@@ -1,16 +1,19 @@
-"""Does ``torch.compile`` (inductor, CPU) of the critic loss pay for its compile time?
+"""Does ``torch.compile`` (inductor, CPU) of the update's losses pay for its compile time?
 
-    python benchmarks/compile.py [--threads 1] [--steps 200]
+    python benchmarks/compile.py [--threads 1] [--steps 200] [--precision fp32|bf16] [--losses critic|both]
 
-Times the default A-SILfD online step (Hopper-v5, float32) eagerly, then with
-``ActorCritic.critic_loss`` (target + ensemble forward + loss; backward through AOTAutograd)
-compiled, alternating compiled and eager segments in one process so that the ratio is from one
-run. Prints the compile time and env steps/s of each segment.
+Times the default A-SILfD online step (Hopper-v5) eagerly, then with ``ActorCritic.critic_loss``
+(target + ensemble forward + loss; backward through AOTAutograd) compiled, and with
+``--losses both`` A-SILfD's actor loss (policy Q and the λ-weighted BC term) too, alternating
+compiled and eager segments in one process so that the ratio is from one run. Prints the compile
+time, env steps/s of each segment, and the steps a run needs before the compile has paid for
+itself.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 from dataclasses import replace
 
@@ -21,11 +24,15 @@ from harness.probe import OnlineLoop, random_demos, timed_rate
 from harness.registry import get_algo
 from harness.tasks import get_task
 
+WARM_UP = 20  # compiled steps counted as compile time
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--steps", type=int, default=200, help="env steps per timed segment")
+    parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32")
+    parser.add_argument("--losses", choices=("critic", "both"), default="critic", help="which losses to compile")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.set_flush_denormal(True)
@@ -33,28 +40,42 @@ def main() -> None:
     cfg = replace(entry.make_config(task, {}), start_steps=300)
     algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=0)
     algo.pretrain(random_demos("Hopper-v5"))
-    loop = OnlineLoop(algo, make_env(task), 0, "fp32", torch.device("cpu"))
+    loop = OnlineLoop(algo, make_env(task), 0, args.precision, torch.device("cpu"))
     for _ in range(350):  # past the random start steps
         loop.step()
-    eager_loss = algo.critic_loss
-    compiled_loss = torch.compile(eager_loss, dynamic=False)
+    names = ("critic_loss",) if args.losses == "critic" else ("critic_loss", "actor_loss")
+    eager = {name: getattr(algo, name) for name in names}
+    # dynamic=None: the λ schedule reads env_steps, which dynamo then treats as a symbol (one recompile)
+    compiled = {name: torch.compile(fn, dynamic=None) for name, fn in eager.items()}
+
+    def use(losses: dict) -> None:
+        for name, fn in losses.items():
+            setattr(algo, name, fn)
+
     eager_first = timed_rate(loop.step, args.steps)
-    algo.critic_loss = compiled_loss
+    use(compiled)
     start = time.perf_counter()
-    for _ in range(3):
+    for _ in range(WARM_UP):  # the first compile, and the recompile that makes env_steps a symbol
         loop.step()
-    compile_s = time.perf_counter() - start
+    compile_s = time.perf_counter() - start - WARM_UP / eager_first  # beyond what eager steps would take
     rows = []
-    for _ in range(2):
-        algo.critic_loss = compiled_loss
+    for _ in range(3):
+        use(compiled)
         rows.append(("compiled", timed_rate(loop.step, args.steps)))
-        algo.critic_loss = eager_loss
+        use(eager)
         rows.append(("eager", timed_rate(loop.step, args.steps)))
-    print(f"torch {torch.__version__}, {args.threads} threads; compile + 3 steps: {compile_s:.1f} s; "
+    fast = statistics.median(r for kind, r in rows if kind == "compiled")
+    slow = statistics.median(r for kind, r in rows if kind == "eager")
+    saved_per_step = 1 / slow - 1 / fast
+    break_even = f"{compile_s / saved_per_step:,.0f} env steps" if saved_per_step > 0 else "never (not faster)"
+    print(f"torch {torch.__version__}, {args.threads} threads, {args.precision}, compiled: {', '.join(names)}; "
+          f"compile time (first {WARM_UP} compiled steps less their eager time): {compile_s:.1f} s; "
           f"eager before: {eager_first:.1f} env steps/s\n")
-    print("| segment | critic loss | env steps/s |\n|---|---|---|")
+    print("| segment | losses | env steps/s |\n|---|---|---|")
     for i, (kind, rate) in enumerate(rows, 1):
         print(f"| {i} | {kind} | {rate:.1f} |")
+    print(f"\nmedian compiled {fast:.1f} / eager {slow:.1f} = {fast / slow:.3f}x; "
+          f"the compile pays for itself after {break_even}")
 
 
 if __name__ == "__main__":

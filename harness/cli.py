@@ -57,6 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"precision of the updates; bf16 runs the matmuls in bfloat16 with float32 "
                         f"weights and losses; auto: bf16 on CPUs with AVX512-BF16/AMX, else fp32 (default "
                         f"{d.precision}; config.yaml records what it resolved to)")
+    parser.add_argument("--compile", action="store_true", default=None,
+                        help="torch.compile the critic loss (TD3 family; ~10%% faster after a 5–30 s compile, "
+                        "equal to eager within float32 rounding, not bit-for-bit)")
     parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping, or a run's "
                         "config.yaml (reproduces that run; options given beside it win)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -78,7 +81,7 @@ def main_run(args: argparse.Namespace) -> int:
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
-                       "checkpoint_every", "threads", "device", "precision", "config", "out")
+                       "checkpoint_every", "threads", "device", "precision", "compile", "config", "out")
         given = [f"--{k.replace('_', '-')}" for k in run_options if getattr(args, k) is not None]
         given += ["--set"] * bool(args.set) + ["--no-fetch"] * args.no_fetch
         if given:
@@ -95,7 +98,7 @@ def main_run(args: argparse.Namespace) -> int:
         cli_values = {
             k: getattr(args, k)
             for k in ("algo", "task", "demos", "demos_dir", "seed", "steps", "eval_every",
-                      "eval_episodes", "checkpoint_every", "threads", "device", "precision")
+                      "eval_episodes", "checkpoint_every", "threads", "device", "precision", "compile")
             if getattr(args, k) is not None
         }
         if args.no_fetch:

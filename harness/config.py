@@ -63,6 +63,9 @@ class RunConfig:
     """precision of the updates: fp32, bf16 (matmuls in bfloat16; weights, optimizer state and
     losses in float32), or auto (bf16 on a CPU with native bfloat16 matmuls, else fp32; a run
     writes what it resolved to into its config.yaml)"""
+    compile: bool = False
+    """torch.compile (inductor) the critic loss: ~10% faster once compiled (5–30 s), losses equal
+    to eager within float32 rounding, not bit-for-bit (BENCHMARKS.md)"""
 
     def __post_init__(self) -> None:
         for name in ("steps", "eval_every", "eval_episodes", "checkpoint_every", "threads"):

@@ -129,6 +129,11 @@ class Trainer:
                 raise
             raise HarnessError(f"{run.algo}'s buffers and networks do not fit in memory with these "
                                f"params ({first_line(e)}); lower buffer_capacity, num_critics or hidden") from e
+        if run.compile:
+            try:
+                self.algo.compile_update()
+            except ValueError as e:
+                raise ConfigError(f"--compile: {e}") from e
         self.metrics = MetricsLog(self.run_dir / METRICS_FILE)
         # Loop state (all of it goes into the checkpoint).
         self.step = 0

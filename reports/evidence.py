@@ -334,10 +334,16 @@ def estimate_cell(values: np.ndarray, statistic) -> str:
     return f"{point:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def verdict(lo: float, hi: float) -> str:
-    if lo > 0.5:
+ORDERING_P = 0.05
+"""one-sided rank-test level an ordering must also pass: with 3 runs a side only complete
+separation does (exact p = 1/20), so a bootstrap interval of a few runs, which collapses to
+[1, 1] once the runs separate, cannot call an ordering on its own"""
+
+
+def verdict(lo: float, hi: float, p_greater: float, p_less: float) -> str:
+    if lo > 0.5 and p_greater <= ORDERING_P:
         return "holds"
-    if hi < 0.5:
+    if hi < 0.5 and p_less <= ORDERING_P:
         return "reversed"
     return "not resolved"
 
@@ -373,16 +379,21 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     scores = stats.run_scores(mine)
     lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
               "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "
-              "\"holds\" when the interval is above 0.5, \"reversed\" when below, else \"not resolved\".", "",
-              "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | verdict |", "|---|---|---|---|---|---|"]
-    for a, b in zip(PAPER_ORDERING[:-1], PAPER_ORDERING[1:]):
+              f"\"holds\" when the interval is above 0.5 and a one-sided Mann-Whitney test gives p ≤ {ORDERING_P} "
+              "(with 3 runs a side: only when every run of A beats every run of B), \"reversed\" the same the "
+              "other way, else \"not resolved\".", "",
+              "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | p (A > B) | verdict |",
+              "|---|---|---|---|---|---|---|"]
+    # Each step of the chain, and its two ends: the method against learning without demonstrations.
+    for a, b in [*zip(PAPER_ORDERING[:-1], PAPER_ORDERING[1:]), (PAPER_ORDERING[0], PAPER_ORDERING[-1])]:
         sa, sb = (scores.loc[scores["method"] == m, "average"].to_numpy() for m in (a, b))
         if len(sa) == 0 or len(sb) == 0:
-            lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | | | | not run yet |")
+            lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | | | | | not run yet |")
             continue
         p, lo, hi = probability_of_improvement([sa], [sb])
+        p_greater, p_less = (mannwhitneyu(sa, sb, alternative=side).pvalue for side in ("greater", "less"))
         lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | {sa.mean():.3f} | {sb.mean():.3f} | "
-                     f"{p:.2f} [{lo:.2f}, {hi:.2f}] | {verdict(lo, hi)} |")
+                     f"{p:.2f} [{lo:.2f}, {hi:.2f}] | {p_greater:.2f} | {verdict(lo, hi, p_greater, p_less)} |")
     table = stats.curve_table(mine)
     table = table[table["x"] % CURVE_EVERY == 0]
     if not table.empty:

@@ -104,6 +104,19 @@ def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Ho
                                                    "step": grid[-1] + 13}))
 
 
+@pytest.mark.parametrize("seeds", [(10,), (10, 20)])
+def test_an_ordering_of_fewer_than_three_runs_a_side_is_not_called(tmp_path, seeds):
+    """Separated runs make the bootstrap interval [1, 1]; the rank test still cannot call it."""
+    copy_reference(tmp_path)
+    for algo, level in {"asilfd": 3600.0, "redq_lfd": 700.0}.items():
+        for k, seed in enumerate(seeds):
+            write_trial(tmp_path / "fidelity", algo, seed, level + 10 * k)
+    block = evidence.render(tmp_path).split("## Fidelity sweep")[1]
+    row = next(line for line in block.splitlines() if line.startswith("| asilfd > redq_lfd |"))
+    assert f"| {len(seeds)} / {len(seeds)} |" in row and "| 1.00 [1.00, 1.00] |" in row
+    assert row.endswith("| not resolved |"), row
+
+
 def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(tmp_path):
     copy_reference(tmp_path)
     levels = {"asilfd": 3600.0, "redq_lfd": 2100.0, "redq_bc": 2100.0, "redq": 700.0}
@@ -119,9 +132,10 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     # 3610 / 3500 = 1.031 at 50k and 100k, its IQM over 3600, 3610, 3620 is the middle one
     assert "| asilfd | 3 (10, 20, 30) | 1.031 [1.029, 1.034] | 1.031 [1.029, 1.034] |" in block
     assert "| redq | 3 (10, 20, 30) |" in block and block.count("| No |") >= 3  # redq never reaches 1000
-    assert "| asilfd > redq_lfd | 3 / 3 |" in block and "1.00 [1.00, 1.00] | holds |" in block
+    assert "| asilfd > redq_lfd | 3 / 3 |" in block and "1.00 [1.00, 1.00] | 0.05 | holds |" in block
     assert "| redq_lfd > redq_bc | 3 / 3 | 0.603 | 0.603 | 0.50 [" in block  # equal levels: no verdict
     assert "not resolved" in block and "| redq_bc > redq | 3 / 3 |" in block
+    assert "| asilfd > redq | 3 / 3 |" in block  # the chain's two ends
     assert "| step | asilfd | redq_lfd | redq_bc | redq |" in block  # the paper's order, best first
     assert "| 100k | 1.03 / 1.03 [" in block
     paper = text.split("## The paper-text configuration")[1]

@@ -128,7 +128,7 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
                 algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
                 eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,
                 checkpoint_every=budget.checkpoint_every, threads=sweep.resources.cpu,
-                device=device, precision=resolve_precision(sweep.precision, device),
+                device=device, precision=resolve_precision(sweep.precision, device), compile=sweep.compile,
             )
             trials.append(Trial(tid, algo, task, demos, seed, variant.name, _plain(overrides), run))
     unused = [p for p in (*budget.scale, *budget.cap) if p not in used_patterns]

@@ -21,6 +21,7 @@ seeds × variants, with per-algorithm parameters, step budgets and the resources
       smoke: {steps: 2000}
     resources: {cpu: 1, gpu: 0}     # per trial; torch uses `cpu` threads
     precision: auto                 # of the updates: auto, fp32 or bf16 (harness run --precision)
+    compile: false                  # torch.compile the critic loss (harness run --compile)
     max_trials: 2000                # a larger grid is refused unless raised here
 
 Budgets set the run length, the evaluation cadence and how a reduced budget shrinks the
@@ -95,6 +96,8 @@ class Sweep:
     precision: str = "auto"
     """precision of every trial's updates (``harness run --precision``); ``auto`` is resolved once,
     on the driver's machine, so every trial of a sweep runs at the same precision"""
+    compile: bool = False
+    """torch.compile every trial's critic loss (``harness run --compile``)"""
     description: str = ""
     max_trials: int = MAX_TRIALS
     """the most trials the grid may have (a larger grid is refused unless the file raises this)"""
@@ -102,7 +105,7 @@ class Sweep:
 
 # ---------------------------------------------------------------------- reading a sweep file
 TOP_KEYS = ("name", "description", "algorithms", "tasks", "demos", "seeds", "params", "variants",
-            "budget", "budgets", "resources", "precision", "max_trials")
+            "budget", "budgets", "resources", "precision", "compile", "max_trials")
 BUDGET_KEYS = ("steps", "eval_every", "eval_episodes", "checkpoint_every", "scale", "cap", "note")
 
 
@@ -252,13 +255,17 @@ def read_sweep_file(name_or_path: str | Path) -> Sweep:
     precision = r.string(data.get("precision", "auto"), "precision")
     if precision not in PRECISION_CHOICES:
         raise r.fail("precision", f"{precision!r} is not one of {', '.join(PRECISION_CHOICES)}")
+    compile_losses = data.get("compile", False)
+    if not isinstance(compile_losses, bool):
+        raise r.fail("compile", f"must be true or false, got {compile_losses!r}")
     res = r.keys(data.get("resources") or {}, "resources", ("cpu", "gpu"))
     resources = Resources(cpu=r.integer(res.get("cpu", 1), "resources.cpu", 1),
                           gpu=r.number(res.get("gpu", 0), "resources.gpu", 0))
     sweep = Sweep(name=name, source=str(path), algorithms=algorithms, tasks=tasks, demos=demos,
                   seeds=seeds, params=params, variants=variants, budget=budget, budgets=built,
                   resources=resources, description=r.string(data.get("description", ""), "description"),
-                  precision=precision, max_trials=r.integer(data.get("max_trials", MAX_TRIALS), "max_trials", 1))
+                  precision=precision, compile=compile_losses,
+                  max_trials=r.integer(data.get("max_trials", MAX_TRIALS), "max_trials", 1))
     return sweep
 
 
