@@ -1,0 +1,47 @@
+run:
+  algo: asilfd
+  task: Hopper-v5
+  demos: expert
+  demos_dir: null
+  fetch_demos: true
+  seed: 30
+  steps: 60000
+  eval_every: 2000
+  eval_episodes: 10
+  checkpoint_every: 10000
+  threads: 1
+  device: cpu
+  precision: bf16
+params:
+  hidden:
+  - 256
+  num_critics: 10
+  num_target_critics: 2
+  actor_q: mean
+  utd: 1
+  policy_delay: 1
+  gamma: 0.99
+  tau: 0.005
+  batch_size: 256
+  actor_lr: 0.001
+  critic_lr: 0.001
+  target_noise: 0.2
+  target_noise_clip: 0.5
+  exploration_noise: 0.1
+  start_steps: 0
+  buffer_capacity: 1000000
+  critic_init: authors
+  lambda_schedule: linear
+  lambda0: 1.0
+  lambda_min: 0.2
+  lambda_decrement: 0.02
+  lambda_interval: 1000
+  lambda_horizon: 200000
+  be_policy: best_k
+  be_capacity: 10
+  be_return_threshold: 1729.5
+  be_max_transitions: 1000000
+  ratio: 0.25
+  constraint: true
+  policy_loss: raw
+  authors_trajectory_bug: false
