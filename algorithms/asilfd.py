@@ -115,12 +115,8 @@ class ASILfD(ActorCritic):
     def sample_batch(self) -> Batch:
         # Exactly round(α·b) transitions from B_e, the rest from B_m, in one batch.
         n_e = self.experience_batch_size if len(self.experience) else 0
-        idx_e = self.experience.storage.sample_indices(self.rng, n_e) if n_e else None
-        idx_m = self.replay.sample_indices(self.rng, self.cfg.batch_size - n_e)
-        parts = [self.replay.gather(idx_m)]
-        if idx_e is not None:
-            parts.insert(0, self.experience.storage.gather(idx_e))
-        return to_batch(parts, self.device)
+        parts = [self.draw(self.experience.storage, n_e)] if n_e else []
+        return to_batch([*parts, self.draw(self.replay, self.cfg.batch_size - n_e)])
 
     def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         pi = self.actor(batch.obs)  # (B, act_dim)

@@ -2,7 +2,8 @@
 experience buffer B_e.
 
 ``ReplayBuffer`` is preallocated numpy storage with uniform sampling, first-in first-out once
-full (Stable-Baselines3's layout). ``ExperienceBuffer`` decides which whole trajectories enter
+full (Stable-Baselines3's layout); on a GPU its ``DeviceMirror`` keeps a copy of the rows there,
+so that a batch is drawn and gathered on the device. ``ExperienceBuffer`` decides which whole trajectories enter
 B_e, under one of two admission policies (an ``Admission`` each):
 
 - ``authors`` (the authors' implementation, our default): a trajectory is admitted when its
@@ -54,6 +55,8 @@ class ReplayBuffer:
         self.is_demo = np.empty(capacity, np.bool_)
         self.size = 0
         self.ptr = 0  # next slot to write
+        self.writes = 0  # rows written so far, counting rewrites: what a DeviceMirror has not yet copied
+        self._mirror: DeviceMirror | None = None
 
     def __len__(self) -> int:
         return self.size
@@ -69,6 +72,7 @@ class ReplayBuffer:
         self.is_demo[i] = False
         self.ptr = (self.ptr + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
+        self.writes += 1
 
     def extend(self, data: dict[str, np.ndarray]) -> None:
         """Append many transitions at once; ``data`` holds one array per field."""
@@ -80,6 +84,7 @@ class ReplayBuffer:
             getattr(self, name)[slots] = data[name]
         self.ptr = (self.ptr + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
+        self.writes += n
 
     def sample_indices(self, rng: np.random.Generator, count: int) -> np.ndarray:
         if self.size == 0:
@@ -89,6 +94,12 @@ class ReplayBuffer:
     def gather(self, idx: np.ndarray) -> dict[str, np.ndarray]:
         """The rows ``idx`` of the fields a training batch needs."""
         return {name: getattr(self, name)[idx] for name in BATCH_FIELDS}
+
+    def on(self, device: torch.device) -> DeviceMirror:
+        """This buffer's copy on ``device``, made on first use and brought up to date by its ``gather``."""
+        if self._mirror is None or self._mirror.device != device:
+            self._mirror = DeviceMirror(self, device)
+        return self._mirror
 
     @property
     def demo_count(self) -> int:
@@ -105,16 +116,54 @@ class ReplayBuffer:
         self.size, self.ptr = int(state["size"]), int(state["ptr"])
         for name in self.FIELDS:
             getattr(self, name)[: self.size] = state[name].numpy()
+        self.writes += self.capacity  # any row may have changed: a mirror copies them all
 
 
-def to_batch(parts: list[dict[str, np.ndarray]], device: torch.device) -> Batch:
-    """Concatenate gathered rows (from one or several buffers) into one tensor batch."""
+class DeviceMirror:
+    """The batch fields of a ``ReplayBuffer`` on the training device, packed into one matrix.
 
-    def field(name: str) -> torch.Tensor:
-        array = parts[0][name] if len(parts) == 1 else np.concatenate([p[name] for p in parts])
-        return torch.as_tensor(array, device=device)
+    On a GPU, gathering a batch on the host and copying it over costs one transfer per field at
+    every update, and a transfer from pageable memory waits for the device to finish its queue.
+    The mirror instead copies the rows written since its last ``gather`` (one row per environment
+    step, in one transfer) and gathers the batch on the device. The host buffer stays the record:
+    checkpoints and statistics read it.
+    """
 
-    return Batch(**{name: field(name) for name in BATCH_FIELDS})
+    def __init__(self, buffer: ReplayBuffer, device: torch.device):
+        self.buffer, self.device = buffer, device
+        widths = [int(np.prod(getattr(buffer, name).shape[1:])) for name in BATCH_FIELDS]
+        self.columns = dict(zip(BATCH_FIELDS, np.cumsum([0, *widths])[:-1].tolist()))
+        self.widths = dict(zip(BATCH_FIELDS, widths))
+        self.rows = torch.empty((buffer.capacity, sum(widths)), dtype=torch.float32, device=device)
+        self.copied = 0  # buffer.writes at the last update
+
+    def update(self) -> None:
+        b = self.buffer
+        count = min(b.writes - self.copied, b.capacity)  # the last `count` slots written
+        start = (b.ptr - count) % b.capacity
+        for lo, hi in ((start, min(start + count, b.capacity)), (0, max(start + count - b.capacity, 0))):
+            if hi > lo:
+                block = np.concatenate([getattr(b, name)[lo:hi].reshape(hi - lo, -1) for name in BATCH_FIELDS], axis=1)
+                self.rows[lo:hi] = torch.from_numpy(block).to(self.device)
+        self.copied = b.writes
+
+    def gather(self, idx: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The rows ``idx`` (a tensor on the device), as ``ReplayBuffer.gather`` gives them."""
+        if self.copied != self.buffer.writes:
+            self.update()
+        packed = self.rows[idx]
+        fields = {}
+        for name in BATCH_FIELDS:
+            column, width = self.columns[name], self.widths[name]
+            shape = getattr(self.buffer, name).shape[1:]
+            fields[name] = packed[:, column:column + width].reshape(len(idx), *shape)
+        return fields
+
+
+def to_batch(parts: list[dict[str, torch.Tensor]]) -> Batch:
+    """Concatenate drawn rows (from one or several buffers) into one batch."""
+    return Batch(**{name: parts[0][name] if len(parts) == 1 else torch.cat([p[name] for p in parts])
+                    for name in BATCH_FIELDS})
 
 
 class TrajectoryBuffer:

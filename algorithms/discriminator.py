@@ -217,8 +217,8 @@ class AdversarialImitation(ActorCritic):
         metrics: Metrics = {}
         for _ in range(self.cfg.disc_steps):
             expert = self.expert_buffer()
-            x_e = self.disc_inputs(expert.gather(expert.sample_indices(self.rng, b)))
-            x_p = self.disc_inputs(self.replay.gather(self.replay.sample_indices(self.rng, b)))
+            x_e = self.disc_inputs(self.draw(expert, b))
+            x_p = self.disc_inputs(self.draw(self.replay, b))
             u = torch.rand((b, 1), generator=self.torch_rng, device=self.device)
             loss, metrics = discriminator_loss(self.discriminator, x_e, x_p, u, self.cfg.grad_penalty,
                                                self.cfg.disc_entropy)
@@ -228,11 +228,8 @@ class AdversarialImitation(ActorCritic):
             self.disc_updates += 1
         return metrics
 
-    def disc_inputs(self, rows: dict[str, np.ndarray]) -> torch.Tensor:
-        def t(name: str) -> torch.Tensor:
-            return torch.as_tensor(rows[name], device=self.device)
-
-        return self.discriminator.inputs(t("obs"), t("actions"), t("next_obs"))
+    def disc_inputs(self, rows: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.discriminator.inputs(rows["obs"], rows["actions"], rows["next_obs"])
 
     # ----------------------------------------------------------------- relabelled batches
     def relabel(self, batch: Batch) -> Batch:

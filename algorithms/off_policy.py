@@ -19,6 +19,9 @@ from torch import nn
 from algorithms.base import Algorithm, Batch, Demonstrations, Transition
 from algorithms.buffers import ReplayBuffer, to_batch
 
+DEVICE_REPLAY = ("cuda",)
+"""device types on which batches are drawn on the device (``OffPolicyAlgorithm.draw``)"""
+
 
 def optimizer_step(optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
     optimizer.zero_grad(set_to_none=True)
@@ -43,6 +46,9 @@ class OffPolicyAlgorithm(Algorithm):
         self.rng = np.random.default_rng(seed)  # batch indices, random start actions, exploration
         self.torch_rng = torch.Generator(device=self.device).manual_seed(seed)  # noise drawn in torch
         self.replay = ReplayBuffer(obs_dim, act_dim, cfg.buffer_capacity)
+        # On a GPU batches are drawn there (indices from torch_rng, rows from each buffer's mirror):
+        # no per-update copy from the host. Elsewhere from the numpy generator and the host arrays.
+        self.replay_on_device = self.device.type in DEVICE_REPLAY
         self.env_steps = 0
 
     # ----------------------------------------------------------------- acting and storing
@@ -67,9 +73,18 @@ class OffPolicyAlgorithm(Algorithm):
     def end_episode(self) -> None:
         pass
 
+    def draw(self, buffer: ReplayBuffer, count: int) -> dict[str, torch.Tensor]:
+        """``count`` rows of ``buffer``, uniformly at random with replacement, on the device."""
+        if self.replay_on_device:
+            if not len(buffer):
+                raise RuntimeError("cannot sample from an empty buffer")
+            idx = torch.randint(0, len(buffer), (count,), generator=self.torch_rng, device=self.device)
+            return buffer.on(self.device).gather(idx)
+        rows = buffer.gather(buffer.sample_indices(self.rng, count))
+        return {name: torch.as_tensor(array, device=self.device) for name, array in rows.items()}
+
     def sample_batch(self) -> Batch:
-        idx = self.replay.sample_indices(self.rng, self.cfg.batch_size)
-        return to_batch([self.replay.gather(idx)], self.device)
+        return to_batch([self.draw(self.replay, self.cfg.batch_size)])
 
     # ----------------------------------------------------------------- logging and state
     def stats(self) -> dict[str, float]:

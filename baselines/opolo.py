@@ -126,9 +126,8 @@ class OPOLO(AdversarialImitation, TD3):
     def train_inverse_model(self, steps: int) -> Metrics:
         loss = torch.zeros(())
         for _ in range(steps):
-            rows = self.replay.gather(self.replay.sample_indices(self.rng, self.cfg.batch_size))
-            obs, actions, next_obs = (torch.as_tensor(rows[k], device=self.device)
-                                      for k in ("obs", "actions", "next_obs"))
+            rows = self.draw(self.replay, self.cfg.batch_size)
+            obs, actions, next_obs = rows["obs"], rows["actions"], rows["next_obs"]
             predicted = self.inverse_action(obs, next_obs)
             assert predicted.shape == actions.shape, (predicted.shape, actions.shape)
             l2 = sum((w**2).sum() / 2 for w in self.inverse_model.parameters())
@@ -153,8 +152,8 @@ class OPOLO(AdversarialImitation, TD3):
 
     def actor_loss(self, batch: Batch) -> tuple[torch.Tensor, Metrics]:
         dual = self.initial_value(batch.obs, self.actor(batch.obs), detach_critics=True)
-        rows = self.expert.gather(self.expert.sample_indices(self.rng, self.cfg.batch_size))
-        obs_e, next_obs_e = (torch.as_tensor(rows[k], device=self.device) for k in ("obs", "next_obs"))
+        rows = self.draw(self.expert, self.cfg.batch_size)
+        obs_e, next_obs_e = rows["obs"], rows["next_obs"]
         with torch.no_grad():
             inverse_actions = self.inverse_action(obs_e, next_obs_e)
         reg = ((self.actor(obs_e) - inverse_actions) ** 2).mean()

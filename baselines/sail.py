@@ -117,10 +117,9 @@ class SAIL(AdversarialImitation, TD3):
 
     def sample_batch(self) -> Batch:
         n_t = self.teacher_batch_size if self.mixing else 0
-        parts = [self.replay.gather(self.replay.sample_indices(self.rng, self.cfg.batch_size - n_t))]
-        if n_t:
-            parts.insert(0, self.teacher.storage.gather(self.teacher.storage.sample_indices(self.rng, n_t)))
-        return self.relabel(to_batch(parts, self.device))
+        replay_rows = self.draw(self.replay, self.cfg.batch_size - n_t)  # drawn first: the random stream's order
+        parts = [self.draw(self.teacher.storage, n_t), replay_rows] if n_t else [replay_rows]
+        return self.relabel(to_batch(parts))
 
     def stats(self) -> dict[str, float]:
         t = self.teacher

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU path, measured in one go: env steps/s of the default A-SILfD step (Hopper-v5) on one
-# GPU with 1, 4 and 8 trials sharing it (fp32 and bf16), plus the same machine's CPU at 1 thread
-# for scale. Each trial is one process, as a sweep with fractional `resources.gpu` runs them.
+# GPU with 1, 4 and 8 trials sharing it (fp32 and bf16), the same step with its batches gathered
+# on the host (before the device mirror), plus the same machine's CPU at 1 thread for scale. Each trial is one process, as a sweep with fractional `resources.gpu` runs them.
 #
 #   bash benchmarks/gpu.sh            # on a machine with a CUDA GPU and this package installed
 #
@@ -18,9 +18,9 @@ fi
 export HARNESS_DEMOS_DIR="${HARNESS_DEMOS_DIR:-$PWD/shared/demos}"
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader || true
 STEPS="${STEPS:-1000}"
-one() {  # device precision → the env steps/s of one process
+one() {  # device precision [more options] → the env steps/s of one process
   python3 benchmarks/throughput.py --device "$1" --precisions "$2" --threads 1 --steps "$STEPS" \
-    --repeats 1 --algos asilfd --networks default --no-ensemble | awk -F'|' '/^\| asilfd/ {print $5}'
+    --repeats 1 --algos asilfd --networks default --no-ensemble "${@:3}" | awk -F'|' '/^\| asilfd/ {print $5}'
 }
 echo "| device | precision | trials sharing it | env steps/s per trial (each) | total env steps/s |"
 echo "|---|---|---|---|---|"
@@ -34,4 +34,5 @@ for precision in fp32 bf16; do
     echo "| cuda | $precision | $trials | $rates | $total |"
   done
 done
+echo "| cuda, batches gathered on the host (--host-replay) | fp32 | 1 | $(one cuda fp32 --host-replay | tr -d ' ') | |"
 echo "| cpu (1 thread) | bf16 | 1 | $(one cpu bf16 | tr -d ' ') | |"

@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from algorithms import off_policy
 from algorithms.networks import CriticEnsemble, mlp
 from algorithms.precision import PRECISIONS
 from harness.demos import load_demos
@@ -132,7 +133,12 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--algos", default="all", help="comma-separated, or 'all'")
     parser.add_argument("--precisions", default="fp32", help=f"comma-separated, of {', '.join(PRECISIONS)}")
+    parser.add_argument("--host-replay", action="store_true",
+                        help="on a GPU, gather batches on the host and copy them over (the path before the "
+                        "device mirror) instead of drawing them on the GPU")
     args = parser.parse_args()
+    if args.host_replay:
+        off_policy.DEVICE_REPLAY = ()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     np.random.seed(0)

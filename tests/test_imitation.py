@@ -212,7 +212,7 @@ def test_dac_turns_a_termination_into_a_transition_to_the_absorbing_state():
 def _batch(algo, idx):
     from algorithms.buffers import to_batch
 
-    return to_batch([algo.replay.gather(np.asarray(idx))], algo.device)
+    return to_batch([{k: torch.as_tensor(v) for k, v in algo.replay.gather(np.asarray(idx)).items()}])
 
 
 def test_dac_adds_absorbing_states_to_terminated_demonstrations_only():
