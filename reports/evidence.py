@@ -35,7 +35,7 @@ cadence, so its points are binned the same way onto the 2000-step grid.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -250,33 +250,62 @@ def admissions_text(runs: pd.DataFrame) -> str:
             f"{', '.join(f'{s:,}' for s in first)}), so the bug changes their data from there on.")
 
 
-def trajectory_bug_block(default: pd.DataFrame, bug: pd.DataFrame) -> list[str]:
-    """The authors' trajectory-buffer bug against our default, seed by seed. A seed's two runs are
-    identical until B_e first admits an episode (the bug changes what an admission moves), so
-    the pairs differ only in what comes after it."""
-    if bug.empty:
-        return ["No finished run in `evidence/trajectory_bug/` yet.", ""]
+Extra = tuple[str, Callable[[pd.DataFrame, pd.DataFrame], str]]
+"""a column of ``paired_block``: its header, and its cell from a seed's default and switched runs"""
+
+
+def first_difference(a: pd.DataFrame, b: pd.DataFrame) -> str:
+    """The first evaluation at which two runs differ, in return or in the step it fell on (runs
+    evaluate at episode ends, so diverged runs evaluate at other steps); runs identical until a
+    switch first acts are identical row by row until then."""
+    pairs = zip(a[["step", "return"]].itertuples(index=False), b[["step", "return"]].itertuples(index=False))
+    for (step_a, return_a), (step_b, return_b) in pairs:
+        if (step_a, return_a) != (step_b, return_b):
+            return f"{min(step_a, step_b):,}"
+    return "never" if len(a) == len(b) else f"{min(a['step'].iloc[-1], b['step'].iloc[-1]):,} (one run ends)"
+
+
+def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra: Sequence[Extra] = ()) -> list[str]:
+    """One switch against our default, seed by seed, on the last window. A seed's two runs are
+    identical until the switch first acts, so the pair differs only in what comes after it."""
+    if switched.empty:
+        return ["No finished run of it yet.", ""]
     lo, hi = WINDOWS[-1]
-    lines = ["| seed | first admission into B_e (evaluation step) | B_e at the end, default / bug | "
-             f"{window(lo, hi)} default | bug | bug − default |", "|---|---|---|---|---|---|"]
-    diffs, admitted = [], first_admissions(default)
-    for seed, with_bug in bug.groupby("seed"):
+    lines = ["| seed | " + "".join(f"{header} | " for header, _ in extra) + "first evaluation that differs | "
+             f"{window(lo, hi)} default | {name} | {name} − default |", "|---|" + "---|" * (len(extra) + 4)]
+    diffs = []
+    for seed, other in switched.groupby("seed"):
         mine = default[default["seed"] == seed]
-        if max(mine["run"].nunique(), with_bug["run"].nunique()) > 1:
-            raise ValueError(f"seed {seed}: more than one run of a kind ({sorted({*mine['run'], *with_bug['run']})})")
-        first = f"{admitted[seed]:,}" if seed in admitted else "none"
-        a, b = window_means(mine, lo, hi), window_means(with_bug, lo, hi)
+        if max(mine["run"].nunique(), other["run"].nunique()) > 1:
+            raise ValueError(f"seed {seed}: more than one run of a kind ({sorted({*mine['run'], *other['run']})})")
+        a, b = window_means(mine, lo, hi), window_means(other, lo, hi)
         if a.empty:
-            lines.append(f"| {seed} | – | – | (no default run) | {fmt(b.iloc[0])} | – |")
+            lines.append(f"| {seed} | " + "– | " * (len(extra) + 1) + f"(no default run) | {fmt(b.iloc[0])} | – |")
             continue
         diffs.append(b.iloc[0] - a.iloc[0])
-        lines.append(f"| {seed} | {first} | {fmt(mine['size_e'].iloc[-1])} / {fmt(with_bug['size_e'].iloc[-1])} "
-                     f"| {fmt(a.iloc[0])} | {fmt(b.iloc[0])} | {fmt(diffs[-1])} |")
+        cells = [cell(mine, other) for _, cell in extra]
+        lines.append(f"| {seed} | " + "".join(f"{c} | " for c in cells) + f"{first_difference(mine, other)} | "
+                     f"{fmt(a.iloc[0])} | {fmt(b.iloc[0])} | {fmt(diffs[-1])} |")
     if len(diffs) >= 2:
         mean, d_lo, d_hi = interval_estimate([np.asarray(diffs)], mean_of)
-        lines += ["", f"Mean paired difference (bug − default) over {len(diffs)} seeds: {fmt(mean)} "
+        lines += ["", f"Mean paired difference ({name} − default) over {len(diffs)} seeds: {fmt(mean)} "
                   f"[{fmt(d_lo)}, {fmt(d_hi)}] (bootstrap over seeds)."]
     return [*lines, ""]
+
+
+def trajectory_bug_block(default: pd.DataFrame, bug: pd.DataFrame) -> list[str]:
+    """The authors' trajectory-buffer bug, which acts from B_e's first admission on."""
+    admitted = first_admissions(default)
+
+    def first(mine: pd.DataFrame, _: pd.DataFrame) -> str:
+        seed = mine["seed"].iloc[0]
+        return f"{admitted[seed]:,}" if seed in admitted else "none"
+
+    def sizes(mine: pd.DataFrame, other: pd.DataFrame) -> str:
+        return f"{fmt(mine['size_e'].iloc[-1])} / {fmt(other['size_e'].iloc[-1])}"
+
+    return paired_block(default, bug, "bug", [("first admission into B_e (evaluation step)", first),
+                                               ("B_e at the end, default / bug", sizes)])
 
 
 def normalised_scores(frame: pd.DataFrame, task: str) -> list[np.ndarray]:
@@ -489,6 +518,13 @@ def render(root: Path) -> str:
              f"{admissions_text(ours)} Same command with `--set authors_trajectory_bug=true` "
              "(`evidence/trajectory_bug/`):", "",
              *trajectory_bug_block(ours, comparable(load_runs(root / "trajectory_bug"))),
+             "### Time-limit truncation as terminal, seed by seed", "",
+             "The authors' code (gym 0.18) marks the step at which the 1000-step time limit cuts an episode as "
+             "terminal, so its critics do not bootstrap there; ours bootstraps through truncation "
+             "(`truncation_terminal: true` reproduces theirs). It acts only from the first training episode "
+             "that reaches the limit. Same command with `--set truncation_terminal=true` "
+             "(`evidence/truncation_terminal/`):", "",
+             *paired_block(ours, comparable(load_runs(root / "truncation_terminal")), "terminal"),
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)

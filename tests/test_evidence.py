@@ -160,6 +160,18 @@ def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
         evidence.load_reference(tmp_path)
 
 
+def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differs(tmp_path):
+    copy_reference(tmp_path)
+    write_run(tmp_path / "check", "d10", 10, [300.0] * 15)
+    write_run(tmp_path / "check", "d20", 20, [500.0] * 15)
+    write_run(tmp_path / "truncation_terminal", "t10", 10, [300.0] * 15)  # never acted
+    write_run(tmp_path / "truncation_terminal", "t20", 20, [500.0] * 12 + [560.0] * 3)  # from the 13th evaluation
+    block = evidence.render(tmp_path).split("### Time-limit truncation as terminal")[1].split("##")[0]
+    assert "| 10 | never | 300 | 300 | 0 |" in block
+    assert "| 20 | 26,037 | 500 | 530 | 30 |" in block  # 20k–31.1k: 3 of its 6 evaluations at +60
+    assert "Mean paired difference (terminal − default) over 2 seeds: 15 [0, 30]" in block
+
+
 def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(tmp_path):
     copy_reference(tmp_path)
     admitted = [0.0] * 10 + [1.0] * 5  # B_e's first admission shows at the 11th evaluation (22,037)
@@ -170,8 +182,8 @@ def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(t
                   buffer__insertions=admitted, buffer__size_e=[3996.0] * 10 + [25000.0] * 5)
     text = evidence.render(tmp_path)
     # 20k–31.1k holds evaluations 10–15 (20,037 … 30,037): the bug run is +100 in 5 of its 6
-    assert "| 10 | 22,037 | 4600 / 25000 | 300 | 383 | 83 |" in text
-    assert "| 20 | 22,037 | 4600 / 25000 | 500 | 583 | 83 |" in text
+    assert "| 10 | 22,037 | 4600 / 25000 | 22,037 | 300 | 383 | 83 |" in text
+    assert "| 20 | 22,037 | 4600 / 25000 | 22,037 | 500 | 583 | 83 |" in text
     assert "Mean paired difference (bug − default) over 2 seeds: 83 [83, 83]" in text
     assert ("In 2 of our 2 runs above B_e first admits an episode before the end (seeds 10, 20: at the "
             "evaluations of steps 22,037, 22,037)") in text
