@@ -119,6 +119,10 @@ class ReplayBuffer:
         self.writes += self.capacity  # any row may have changed: a mirror copies them all
 
 
+MIRROR_ROWS = 4096
+"""rows a ``DeviceMirror`` starts with; it doubles as its buffer grows, up to the capacity"""
+
+
 class DeviceMirror:
     """The batch fields of a ``ReplayBuffer`` on the training device, packed into one matrix.
 
@@ -134,12 +138,17 @@ class DeviceMirror:
         widths = [int(np.prod(getattr(buffer, name).shape[1:])) for name in BATCH_FIELDS]
         self.columns = dict(zip(BATCH_FIELDS, np.cumsum([0, *widths])[:-1].tolist()))
         self.widths = dict(zip(BATCH_FIELDS, widths))
-        self.rows = torch.empty((buffer.capacity, sum(widths)), dtype=torch.float32, device=device)
+        # Grown with the buffer, not its capacity: B_e's 1e6 rows would be 0.9 GB on Ant, mostly empty.
+        self.rows = torch.empty((min(buffer.capacity, MIRROR_ROWS), sum(widths)), dtype=torch.float32, device=device)
         self.copied = 0  # buffer.writes at the last update
 
     def update(self) -> None:
         b = self.buffer
         count = min(b.writes - self.copied, b.capacity)  # the last `count` slots written
+        if len(self.rows) < b.size:  # outgrown: a larger copy, refilled with everything the buffer holds
+            self.rows = torch.empty((min(b.capacity, max(b.size, 2 * len(self.rows))), self.rows.shape[1]),
+                                    dtype=torch.float32, device=self.device)
+            count = b.size  # until it wraps, the buffer fills slots 0 … size − 1
         start = (b.ptr - count) % b.capacity
         for lo, hi in ((start, min(start + count, b.capacity)), (0, max(start + count - b.capacity, 0))):
             if hi > lo:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from algorithms import off_policy
+from algorithms import buffers, off_policy
 from algorithms.base import Transition
 from algorithms.buffers import BATCH_FIELDS, ExperienceBuffer, ExperienceBufferConfig, ReplayBuffer
 from harness.trainer import Trainer
@@ -39,7 +39,12 @@ def assert_mirrored(buffer: ReplayBuffer, rng: np.random.Generator) -> None:
         assert torch.equal(device[name], torch.from_numpy(host[name])), name
 
 
-def test_the_mirror_holds_what_the_buffer_holds_through_wraparound_and_checkpoints():
+@pytest.fixture(params=[4096, 2], ids=["room", "growing"])
+def mirror_rows(request, monkeypatch):
+    monkeypatch.setattr(buffers, "MIRROR_ROWS", request.param)  # 2: it outgrows its rows again and again
+
+
+def test_the_mirror_holds_what_the_buffer_holds_through_wraparound_and_checkpoints(mirror_rows):
     rng = np.random.default_rng(0)
     buffer = ReplayBuffer(3, 2, capacity=7)
     for step in range(1, 20):  # one row at a time, wrapping around twice
@@ -57,7 +62,7 @@ def test_the_mirror_holds_what_the_buffer_holds_through_wraparound_and_checkpoin
     assert torch.equal(other.on(CPU).rows, buffer.on(CPU).rows)  # the buffer is full: every row is data
 
 
-def test_the_mirror_follows_best_k_rebuilds_of_the_experience_buffer():
+def test_the_mirror_follows_best_k_rebuilds_of_the_experience_buffer(mirror_rows):
     rng = np.random.default_rng(1)
     be = ExperienceBuffer(3, 2, ExperienceBufferConfig(be_policy="best_k", be_capacity=2, be_max_transitions=40))
     for episode_return, length in [(1.0, 6), (5.0, 4), (3.0, 9), (9.0, 3), (4.0, 5)]:
