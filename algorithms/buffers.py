@@ -144,11 +144,12 @@ class DeviceMirror:
 
     def update(self) -> None:
         b = self.buffer
-        count = min(b.writes - self.copied, b.capacity)  # the last `count` slots written
+        # The last `count` slots written; until it wraps the buffer fills slots 0 … size − 1, the rest unused.
+        count = min(b.writes - self.copied, b.size)
         if len(self.rows) < b.size:  # outgrown: a larger copy, refilled with everything the buffer holds
             self.rows = torch.empty((min(b.capacity, max(b.size, 2 * len(self.rows))), self.rows.shape[1]),
                                     dtype=torch.float32, device=self.device)
-            count = b.size  # until it wraps, the buffer fills slots 0 … size − 1
+            count = b.size
         start = (b.ptr - count) % b.capacity
         for lo, hi in ((start, min(start + count, b.capacity)), (0, max(start + count - b.capacity, 0))):
             if hi > lo:

@@ -62,6 +62,16 @@ def test_the_mirror_holds_what_the_buffer_holds_through_wraparound_and_checkpoin
     assert torch.equal(other.on(CPU).rows, buffer.on(CPU).rows)  # the buffer is full: every row is data
 
 
+def test_a_mirror_of_a_loaded_buffer_far_below_its_capacity_copies_only_the_filled_rows():
+    rng = np.random.default_rng(2)
+    buffer = ReplayBuffer(3, 2, capacity=50_000)
+    buffer.extend(rows(rng, 300))
+    loaded = ReplayBuffer(3, 2, capacity=50_000)
+    loaded.load_state_dict(buffer.state_dict())  # a resumed run: every row may have changed
+    assert_mirrored(loaded, rng)
+    assert len(loaded.on(CPU).rows) == buffers.MIRROR_ROWS
+
+
 def test_the_mirror_follows_best_k_rebuilds_of_the_experience_buffer(mirror_rows):
     rng = np.random.default_rng(1)
     be = ExperienceBuffer(3, 2, ExperienceBufferConfig(be_policy="best_k", be_capacity=2, be_max_transitions=40))
