@@ -36,7 +36,8 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +51,7 @@ from harness.tasks import TASKS
 from reports import stats
 from reports.load import FINISHED, SweepResults, load_sweep, ordered
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
-from reports.table1 import format_steps, seed_mean_curve, surpass_step
+from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
 WINDOWS = ((10_000, 20_000), (20_000, 31_100))
 """step windows (inclusive) over which each run's evaluation returns are averaged; the second
@@ -314,13 +315,17 @@ def normalised_scores(frame: pd.DataFrame, task: str) -> list[np.ndarray]:
     return [window_means(frame, lo, hi).to_numpy() / TASKS[task].basic_reward]
 
 
-def methods_block(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopper-v5") -> list[str]:
-    """Every method's runs on ``task`` (expert demos, 30k), A-SILfD first."""
+def figure4_runs(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopper-v5") -> pd.DataFrame:
+    """Every method's runs on ``task`` (expert demos, 30k, float32) beside A-SILfD's; empty without them."""
     methods = methods[(methods["task"] == task) & (methods["demos"] == "expert") & (methods["precision"] == "fp32")
                       & (methods["budget"] == 30_000)]
-    if methods.empty:
+    return pd.concat([asilfd.assign(method="asilfd"), methods], ignore_index=True) if len(methods) else methods
+
+
+def methods_block(frame: pd.DataFrame, task: str = "Hopper-v5") -> list[str]:
+    """``figure4_runs``, A-SILfD first."""
+    if frame.empty:
         return ["Not run yet: no finished run in `evidence/baselines/`.", ""]
-    frame = pd.concat([asilfd.assign(method="asilfd"), methods], ignore_index=True)
     lo, hi = WINDOWS[-1]
     lines = [f"Normalised return = mean evaluation return over {window(lo, hi)} ÷ the basic reward "
              f"{TASKS[task].basic_reward:g}; IQM and mean over runs with stratified-bootstrap 95% intervals.", "",
@@ -377,6 +382,44 @@ def verdict(lo: float, hi: float, p_greater: float, p_less: float) -> str:
     return "not resolved"
 
 
+@dataclass(frozen=True)
+class Ordering:
+    """A > B on per-run scores: P(A > B) with its bootstrap interval, the one-sided rank test, the verdict."""
+
+    a: str
+    b: str
+    scores_a: np.ndarray
+    scores_b: np.ndarray
+
+    @property
+    def ran(self) -> bool:
+        return len(self.scores_a) > 0 and len(self.scores_b) > 0
+
+    @cached_property
+    def probability(self) -> tuple[float, float, float]:
+        return probability_of_improvement([self.scores_a], [self.scores_b])
+
+    @cached_property
+    def p_greater(self) -> float:
+        return mannwhitneyu(self.scores_a, self.scores_b, alternative="greater").pvalue
+
+    @property
+    def verdict(self) -> str:
+        if not self.ran:
+            return "not run yet"
+        _, lo, hi = self.probability
+        return verdict(lo, hi, self.p_greater, mannwhitneyu(self.scores_a, self.scores_b, alternative="less").pvalue)
+
+
+PAPER_PAIRS = [*zip(PAPER_ORDERING[:-1], PAPER_ORDERING[1:]), (PAPER_ORDERING[0], PAPER_ORDERING[-1])]
+"""each step of the paper's chain, and its two ends: the method against learning without demonstrations"""
+
+
+def paper_orderings(scores: pd.DataFrame) -> list[Ordering]:
+    return [Ordering(a, b, *(scores.loc[scores["method"] == m, "average"].to_numpy() for m in (a, b)))
+            for a, b in PAPER_PAIRS]
+
+
 def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     """One task of the fidelity sweep: checkpoints, thresholds, orderings, curves."""
     mine = for_task(results, task)
@@ -413,16 +456,13 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
               "other way, else \"not resolved\".", "",
               "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | p (A > B) | verdict |",
               "|---|---|---|---|---|---|---|"]
-    # Each step of the chain, and its two ends: the method against learning without demonstrations.
-    for a, b in [*zip(PAPER_ORDERING[:-1], PAPER_ORDERING[1:]), (PAPER_ORDERING[0], PAPER_ORDERING[-1])]:
-        sa, sb = (scores.loc[scores["method"] == m, "average"].to_numpy() for m in (a, b))
-        if len(sa) == 0 or len(sb) == 0:
-            lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | | | | | not run yet |")
+    for o in paper_orderings(scores):
+        if not o.ran:
+            lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | | | | | not run yet |")
             continue
-        p, lo, hi = probability_of_improvement([sa], [sb])
-        p_greater, p_less = (mannwhitneyu(sa, sb, alternative=side).pvalue for side in ("greater", "less"))
-        lines.append(f"| {a} > {b} | {len(sa)} / {len(sb)} | {sa.mean():.3f} | {sb.mean():.3f} | "
-                     f"{p:.2f} [{lo:.2f}, {hi:.2f}] | {p_greater:.2f} | {verdict(lo, hi, p_greater, p_less)} |")
+        p, lo, hi = o.probability
+        lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | {o.scores_a.mean():.3f} | "
+                     f"{o.scores_b.mean():.3f} | {p:.2f} [{lo:.2f}, {hi:.2f}] | {o.p_greater:.2f} | {o.verdict} |")
     table = stats.curve_table(mine)
     table = table[table["x"] % CURVE_EVERY == 0]
     if not table.empty:
@@ -438,6 +478,15 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
                              f"[{rows.loc['Mean', 'ci_low']:.2f}, {rows.loc['Mean', 'ci_high']:.2f}]")
             lines.append(f"| {x // 1000}k | " + " | ".join(cells) + " |")
     return [*lines, ""]
+
+
+def trial_window_means(evals: pd.DataFrame, lo: int, hi: int) -> pd.Series:
+    """Each sweep trial's mean evaluation return over steps ``lo``–``hi``."""
+    return evals[evals["step"].between(lo, hi)].groupby("trial_id")["return"].mean()
+
+
+def runs_text(n: int) -> str:
+    return f"{n} run" + "s" * (n != 1)
 
 
 def paper_text_block(default: SweepResults | None, paper_text: SweepResults | None) -> list[str]:
@@ -459,7 +508,7 @@ def paper_text_block(default: SweepResults | None, paper_text: SweepResults | No
     for lo, hi in windows:
         cells = []
         for _, frame in groups:
-            means = frame[frame["step"].between(lo, hi)].groupby("trial_id")["return"].mean()
+            means = trial_window_means(frame, lo, hi)
             cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
         lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
     return [*lines, ""]
@@ -487,15 +536,92 @@ def comparable(runs: pd.DataFrame) -> pd.DataFrame:
                 & (runs["hidden"] == "256×256")]
 
 
+def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataFrame,
+                  fidelity: SweepResults | None, paper_text: SweepResults | None) -> list[str]:
+    """What reproduces and what does not: one line per claim, computed from the sections below."""
+    lines = ["## What reproduces and what does not, so far", "",
+             "Each line is computed from the section it names; \"not resolved\" means the runs so far cannot tell.", ""]
+    if not ours.empty and not reference.empty:
+        parts, beyond = [], False
+        for lo, hi in WINDOWS:
+            ma, mb = window_means(ours, lo, hi), window_means(reference, lo, hi)
+            if len(ma) < 2 or len(mb) < 2:
+                continue
+            c = compare(ma.to_numpy(), mb.to_numpy())
+            beyond |= (c["diff_hi"] < 0 or c["diff_lo"] > 0) and c["p_mannwhitney"] <= ORDERING_P
+            parts.append(f"{fmt(c['mean_a'])} against {fmt(c['mean_b'])} over {window(lo, hi)} (difference "
+                         f"{fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}], p {c['p_mannwhitney']:.2f})")
+        if parts:
+            lines.append(f"- **Our A-SILfD against the authors' code** (Hopper-v5, 30k, {ours['run'].nunique()} runs "
+                         f"against {reference['run'].nunique()}): ours averages " + "; ".join(parts) + ". "
+                         + (f"Beyond noise: a window has an interval excluding 0 and a rank test at p ≤ {ORDERING_P}."
+                            if beyond else "Not separated from the noise of the runs: no window has both an "
+                            f"interval excluding 0 and a rank test at p ≤ {ORDERING_P}."))
+    if not figure4.empty:
+        scores = {m: normalised_scores(f, "Hopper-v5")[0] for m, f in figure4.groupby("method")}
+        found: dict[str, list[str]] = {}
+        for method in sorted(set(scores) - {"asilfd"}):
+            o = Ordering("asilfd", method, scores["asilfd"], scores[method])
+            found.setdefault(o.verdict, []).append(f"{method} ({o.scores_b.mean():.3f})")
+        below = [m for m in sorted(set(scores) - {"asilfd"}) if scores[m].mean() > scores["asilfd"].mean()]
+        lines.append(f"- **Figure 4 at 30k** (Hopper-v5, expert demos, normalised return over {window(*WINDOWS[-1])}; "
+                     f"A-SILfD {scores['asilfd'].mean():.3f}): the paper has A-SILfD above every method. "
+                     + "; ".join(f"A-SILfD > X {v} for {', '.join(found[v])}" for v in ("holds", "reversed",
+                                                                                          "not resolved")
+                                 if v in found) + ". "
+                     + (f"Above A-SILfD on average, the opposite of Figure 4: {', '.join(below)}." if below else ""))
+    for task in ("Hopper-v5", "Walker2d-v5"):
+        if fidelity is None:
+            break
+        mine = for_task(fidelity, task)
+        done = mine.trials[mine.trials["status"] == FINISHED]
+        if done.empty:
+            continue
+        budget = int(done["steps"].max())
+        claims = []
+        for method in ordered(done["method"].unique(), PAPER_ORDERING):
+            ids = done.loc[done["method"] == method, "trial_id"]
+            curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
+            ours_step = surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), TASKS[task].basic_reward)
+            paper_step = PAPER_TABLE1.get(method, {}).get(task, (None, None))[1]
+            paper = "never" if paper_step is None else f"at {format_steps(paper_step)}"
+            checkable = paper_step is None or paper_step <= budget
+            ours_text = "never" if ours_step is None else f"from {format_steps(ours_step)}"
+            claims.append(f"{method} ({runs_text(len(ids))}): paper {paper}, ours {ours_text}"
+                          + ("" if checkable or ours_step is not None else " (the paper's step is beyond the budget)"))
+        verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in paper_orderings(stats.run_scores(mine)))
+        lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** (fidelity sweep; surpassing the basic reward "
+                     f"{TASKS[task].basic_reward:g}): " + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
+    if paper_text is not None and fidelity is not None:
+        text, default = for_task(paper_text, "Hopper-v5"), for_task(fidelity, "Hopper-v5")
+        text_ids = text.trials.loc[text.trials["status"] == FINISHED, "trial_id"]
+        default_ids = default.trials.loc[(default.trials["status"] == FINISHED)
+                                         & (default.trials["method"] == "asilfd"), "trial_id"]
+        if len(text_ids) and len(default_ids):
+            horizon = int(text.trials.loc[text.trials["trial_id"].isin(text_ids), "steps"].min())
+            lo = horizon - 20_000
+
+            a, b = (trial_window_means(r.evals[r.evals["trial_id"].isin(ids)], lo, horizon).to_numpy()
+                    for r, ids in ((text, text_ids), (default, default_ids)))
+            o = Ordering("paper text", "default", a, b)
+            lines.append(f"- **The paper-text configuration** (Hopper-v5, {window(lo, horizon)}): "
+                         f"{fmt(a.mean())} ({runs_text(len(a))}) against the default's {fmt(b.mean())} "
+                         f"({runs_text(len(b))}); paper text > default: {o.verdict}.")
+    return [*lines, ""]
+
+
 def render(root: Path) -> str:
     runs = load_runs(root / "check")
     reference = load_reference(root)
     ours = comparable(runs)
+    figure4 = figure4_runs(load_runs(root / "baselines"), ours[ours["seed"].isin((10, 20, 30))])
+    fidelity, paper_text = optional_sweep(root / "fidelity"), optional_sweep(root / "fidelity_paper_text")
     seeds = ", ".join(map(str, sorted(ours["seed"].unique()))) or "none finished yet"
     lines = ["# Results", "",
              "Generated by `python -m reports.evidence` from the files in `evidence/`; do not edit by hand.",
              "", f"Finished runs in `evidence/check/`: {runs['run'].nunique()} "
              f"({', '.join(sorted(runs['run'].unique())) or 'none'}).", "",
+             *summary_block(ours, reference, figure4, fidelity, paper_text),
              "## Our A-SILfD against the authors' code (Hopper-v5, expert demos)", "",
              "Ours: `harness run --algo asilfd --task Hopper-v5 --demos expert --steps 30000 --threads 1 "
              f"--precision fp32` (defaults otherwise), seeds {seeds}. "
@@ -536,7 +662,6 @@ def render(root: Path) -> str:
                   ""]
         for task in ("Hopper-v5", "Walker2d-v5"):
             lines += precision_block(pd.concat([superseded, runs[runs["precision"] == "fp32"]]), task, "####")
-    baselines = load_runs(root / "baselines")
     lines += ["## Every method of Figure 4 on Hopper-v5 (expert demos, 30k steps, float32)", "",
               "Each method at its defaults: `harness run --algo METHOD --task Hopper-v5 --demos expert --steps 30000 "
               "--threads 1 --precision fp32` (a variant adds its `--set`), the seeds listed per row (10, 20, 30 "
@@ -544,8 +669,7 @@ def render(root: Path) -> str:
               "offline phase (AWAC's and IQL's pre-training, the *_lfd demo-replay and the BC pre-training) "
               "is not counted in the steps.",
               "",
-              *methods_block(baselines, ours[ours["seed"].isin((10, 20, 30))])]
-    fidelity = optional_sweep(root / "fidelity")
+              *methods_block(figure4)]
     lines += ["## Fidelity sweep: A-SILfD and the REDQ family at 100k steps (`sweeps/fidelity.yaml`)", "",
               "Hopper-v5 and Walker2d-v5, expert demos, seeds 10, 20, 30, 10 evaluation episodes every 2000 steps; "
               "run in chunks of whole trials and committed trial by trial (`evidence/README.md`). "
@@ -556,7 +680,7 @@ def render(root: Path) -> str:
         for task in ("Hopper-v5", "Walker2d-v5"):
             lines += fidelity_task_block(fidelity, task)
     lines += ["## The paper-text configuration of A-SILfD (`sweeps/fidelity_paper_text.yaml`)", "",
-              *paper_text_block(fidelity, optional_sweep(root / "fidelity_paper_text"))]
+              *paper_text_block(fidelity, paper_text)]
     return "\n".join(lines) + "\n"
 
 

@@ -138,6 +138,13 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     assert "| asilfd > redq | 3 / 3 |" in block  # the chain's two ends
     assert "| step | asilfd | redq_lfd | redq_bc | redq |" in block  # the paper's order, best first
     assert "| 100k | 1.03 / 1.03 [" in block
+    summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
+    assert ("**Table 1 on Hopper-v5, 100k steps** (fidelity sweep; surpassing the basic reward 3500): asilfd "
+            "(3 runs): paper at 180k, ours from 2.0k; redq_lfd (3 runs): paper at 240k, ours never (the paper's "
+            "step is beyond the budget);") in summary
+    assert "redq (3 runs): paper never, ours never. The paper's orderings: asilfd > redq_lfd: holds;" in summary
+    # 2 runs against 3: a rank test cannot call it
+    assert "against the default's 3610 (3 runs); paper text > default: not resolved." in summary
     paper = text.split("## The paper-text configuration")[1]
     assert "| 0k–20k | 3600 / 3610 / 3620 (3610) | 350 / 350 (350) |" in paper
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
@@ -181,6 +188,10 @@ def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(t
         write_run(tmp_path / "trajectory_bug", f"b{seed}", seed, [level] * 10 + [level + 100] * 5,
                   buffer__insertions=admitted, buffer__size_e=[3996.0] * 10 + [25000.0] * 5)
     text = evidence.render(tmp_path)
+    summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
+    assert "(Hopper-v5, 30k, 2 runs against 5): ours averages 400 against 546 over 10k–20k" in summary
+    # 20k–31.1k: the bootstrap interval of two runs excludes 0, but a rank test of 2 against 5 cannot
+    assert "(difference -379 [-644, -114], p 0.19)" in summary and "Not separated from the noise" in summary
     # 20k–31.1k holds evaluations 10–15 (20,037 … 30,037): the bug run is +100 in 5 of its 6
     assert "| 10 | 22,037 | 4600 / 25000 | 22,037 | 300 | 383 | 83 |" in text
     assert "| 20 | 22,037 | 4600 / 25000 | 22,037 | 500 | 583 | 83 |" in text
