@@ -125,7 +125,7 @@ class ActorCritic(OffPolicyAlgorithm):
 
     Config = ActorCriticConfig
     COUNTERS = ("env_steps", "critic_updates")
-    # The target and the N critics' forward and loss: +11% env steps/s compiled (fp32 and bf16).
+    # The target and the N critics' forward and loss: +11% env steps/s compiled (A-SILfD, fp32 and bf16).
     # The actor loss is left eager: A-SILfD's reads λ from env_steps, and compiled it ran slower.
     COMPILABLE = ("critic_loss",)
 

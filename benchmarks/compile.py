@@ -45,8 +45,9 @@ def main() -> None:
         loop.step()
     names = ("critic_loss",) if args.losses == "critic" else ("critic_loss", "actor_loss")
     eager = {name: getattr(algo, name) for name in names}
-    # dynamic=None: the λ schedule reads env_steps, which dynamo then treats as a symbol (one recompile)
-    compiled = {name: torch.compile(fn, dynamic=None) for name, fn in eager.items()}
+    # The critic loss as `harness run --compile` compiles it; the actor loss with dynamic=None: its λ
+    # schedule reads env_steps, which dynamo then turns into a symbol (one recompile, not one per step).
+    compiled = {name: torch.compile(fn, dynamic=False if name == "critic_loss" else None) for name, fn in eager.items()}
 
     def use(losses: dict) -> None:
         for name, fn in losses.items():

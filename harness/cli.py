@@ -58,8 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         f"weights and losses; auto: bf16 on CPUs with AVX512-BF16/AMX, else fp32 (default "
                         f"{d.precision}; config.yaml records what it resolved to)")
     parser.add_argument("--compile", action="store_true", default=None,
-                        help="torch.compile the critic loss (TD3 family; ~10%% faster after a 5–30 s compile, "
-                        "equal to eager within float32 rounding, not bit-for-bit)")
+                        help="torch.compile the critic loss (TD3 family; ~10%% faster on A-SILfD after a 5–30 s "
+                        "compile, equal to eager within float32 rounding, not bit-for-bit)")
     parser.add_argument("--config", type=Path, help="YAML file with run keys and a 'params' mapping, or a run's "
                         "config.yaml (reproduces that run; options given beside it win)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -78,7 +78,7 @@ def read_run(run_dir: Path) -> pd.DataFrame:
         "run": run_dir.name, "source": "ours", "algo": run["algo"], "task": run["task"],
         "method": run_dir.name.split(f"_{run['task']}_")[0],
         "demos": run["demos"], "seed": int(run["seed"]), "precision": run.get("precision", "fp32"),
-        "hidden": hidden, "budget": int(run["steps"]),
+        "hidden": hidden, "budget": int(run["steps"]), "compiled": bool(run.get("compile", False)),
         "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
         **{name: metrics[column].astype(float) if column in metrics else np.nan
            for name, column in OPTIONAL_COLUMNS.items()},
@@ -93,8 +93,8 @@ def load_runs(root: Path) -> pd.DataFrame:
         run_dir = config.parent
         if (run_dir / METRICS_FILE).is_file() and read_status(run_dir)["status"] == "finished":
             frames.append(read_run(run_dir))
-    columns = ["run", "source", "algo", "task", "method", "demos", "seed", "precision", "hidden", "budget", "step",
-               "return", *OPTIONAL_COLUMNS]
+    columns = ["run", "source", "algo", "task", "method", "demos", "seed", "precision", "hidden", "budget",
+               "compiled", "step", "return", *OPTIONAL_COLUMNS]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
 
 
@@ -263,7 +263,10 @@ def first_difference(a: pd.DataFrame, b: pd.DataFrame) -> str:
     for (step_a, return_a), (step_b, return_b) in pairs:
         if (step_a, return_a) != (step_b, return_b):
             return f"{min(step_a, step_b):,}"
-    return "never" if len(a) == len(b) else f"{min(a['step'].iloc[-1], b['step'].iloc[-1]):,} (one run ends)"
+    if len(a) == len(b):
+        return "never"
+    shorter, longer = sorted((a, b), key=len)
+    return f"{longer['step'].iloc[len(shorter)]:,} (the other run had ended)"
 
 
 def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra: Sequence[Extra] = ()) -> list[str]:
@@ -318,7 +321,7 @@ def normalised_scores(frame: pd.DataFrame, task: str) -> list[np.ndarray]:
 def figure4_runs(methods: pd.DataFrame, asilfd: pd.DataFrame, task: str = "Hopper-v5") -> pd.DataFrame:
     """Every method's runs on ``task`` (expert demos, 30k, float32) beside A-SILfD's; empty without them."""
     methods = methods[(methods["task"] == task) & (methods["demos"] == "expert") & (methods["precision"] == "fp32")
-                      & (methods["budget"] == 30_000)]
+                      & ~methods["compiled"].astype(bool) & (methods["budget"] == 30_000)]
     return pd.concat([asilfd.assign(method="asilfd"), methods], ignore_index=True) if len(methods) else methods
 
 
@@ -399,16 +402,21 @@ class Ordering:
     def probability(self) -> tuple[float, float, float]:
         return probability_of_improvement([self.scores_a], [self.scores_b])
 
+    def rank_test(self, alternative: str) -> float:
+        # Exact even with ties: the normal approximation scipy falls back to could let 2 runs against
+        # 3 reach p < 0.05, which no arrangement of them can.
+        return mannwhitneyu(self.scores_a, self.scores_b, alternative=alternative, method="exact").pvalue
+
     @cached_property
     def p_greater(self) -> float:
-        return mannwhitneyu(self.scores_a, self.scores_b, alternative="greater").pvalue
+        return self.rank_test("greater")
 
     @property
     def verdict(self) -> str:
         if not self.ran:
             return "not run yet"
         _, lo, hi = self.probability
-        return verdict(lo, hi, self.p_greater, mannwhitneyu(self.scores_a, self.scores_b, alternative="less").pvalue)
+        return verdict(lo, hi, self.p_greater, self.rank_test("less"))
 
 
 PAPER_PAIRS = [*zip(PAPER_ORDERING[:-1], PAPER_ORDERING[1:]), (PAPER_ORDERING[0], PAPER_ORDERING[-1])]
@@ -531,9 +539,9 @@ def theirs_text(reference: pd.DataFrame) -> str:
 
 
 def comparable(runs: pd.DataFrame) -> pd.DataFrame:
-    """The runs comparable with the authors' code: A-SILfD on Hopper-v5, float32, 2×256."""
+    """The runs comparable with the authors' code: A-SILfD on Hopper-v5, float32, eager, 2×256."""
     return runs[(runs["task"] == "Hopper-v5") & (runs["algo"] == "asilfd") & (runs["precision"] == "fp32")
-                & (runs["hidden"] == "256×256")]
+                & ~runs["compiled"].astype(bool) & (runs["hidden"] == "256×256")]
 
 
 def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataFrame,
@@ -542,34 +550,34 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
     lines = ["## What reproduces and what does not, so far", "",
              "Each line is computed from the section it names; \"not resolved\" means the runs so far cannot tell.", ""]
     if not ours.empty and not reference.empty:
-        parts, beyond = [], False
+        parts, beyond = [], []
         for lo, hi in WINDOWS:
             ma, mb = window_means(ours, lo, hi), window_means(reference, lo, hi)
             if len(ma) < 2 or len(mb) < 2:
                 continue
             c = compare(ma.to_numpy(), mb.to_numpy())
-            beyond |= (c["diff_hi"] < 0 or c["diff_lo"] > 0) and c["p_mannwhitney"] <= ORDERING_P
+            if (c["diff_hi"] < 0 or c["diff_lo"] > 0) and c["p_mannwhitney"] <= ORDERING_P:
+                beyond.append(f"{'lower' if c['diff'] < 0 else 'higher'} over {window(lo, hi)}")
             parts.append(f"{fmt(c['mean_a'])} against {fmt(c['mean_b'])} over {window(lo, hi)} (difference "
                          f"{fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}], p {c['p_mannwhitney']:.2f})")
         if parts:
             lines.append(f"- **Our A-SILfD against the authors' code** (Hopper-v5, 30k, {ours['run'].nunique()} runs "
                          f"against {reference['run'].nunique()}): ours averages " + "; ".join(parts) + ". "
-                         + (f"Beyond noise: a window has an interval excluding 0 and a rank test at p ≤ {ORDERING_P}."
+                         + (f"Beyond noise (an interval excluding 0 and a rank test at p ≤ {ORDERING_P}): ours "
+                            + ", ".join(beyond) + "."
                             if beyond else "Not separated from the noise of the runs: no window has both an "
                             f"interval excluding 0 and a rank test at p ≤ {ORDERING_P}."))
-    if not figure4.empty:
-        scores = {m: normalised_scores(f, "Hopper-v5")[0] for m, f in figure4.groupby("method")}
-        found: dict[str, list[str]] = {}
-        for method in sorted(set(scores) - {"asilfd"}):
-            o = Ordering("asilfd", method, scores["asilfd"], scores[method])
-            found.setdefault(o.verdict, []).append(f"{method} ({o.scores_b.mean():.3f})")
-        below = [m for m in sorted(set(scores) - {"asilfd"}) if scores[m].mean() > scores["asilfd"].mean()]
+    scores = {m: normalised_scores(f, "Hopper-v5")[0] for m, f in figure4.groupby("method")} if len(figure4) else {}
+    if len(scores.get("asilfd", ())):
+        orderings = [Ordering("asilfd", m, scores["asilfd"], scores[m]) for m in sorted(set(scores) - {"asilfd"})]
+        groups = {v: [f"{o.b} ({o.scores_b.mean():.3f})" if o.ran else o.b for o in orderings if o.verdict == v]
+                  for v in ("holds", "reversed", "not resolved", "not run yet")}
+        above = [o.b for o in orderings if o.ran and o.scores_b.mean() > o.scores_a.mean()]
         lines.append(f"- **Figure 4 at 30k** (Hopper-v5, expert demos, normalised return over {window(*WINDOWS[-1])}; "
                      f"A-SILfD {scores['asilfd'].mean():.3f}): the paper has A-SILfD above every method. "
-                     + "; ".join(f"A-SILfD > X {v} for {', '.join(found[v])}" for v in ("holds", "reversed",
-                                                                                          "not resolved")
-                                 if v in found) + ". "
-                     + (f"Above A-SILfD on average, the opposite of Figure 4: {', '.join(below)}." if below else ""))
+                     + "; ".join(f"A-SILfD > X {v} for {', '.join(names)}" for v, names in groups.items() if names)
+                     + "." + (f" Above A-SILfD on average, the opposite of Figure 4 (see the verdicts above for "
+                              f"whether beyond noise): {', '.join(above)}." if above else ""))
     for task in ("Hopper-v5", "Walker2d-v5"):
         if fidelity is None:
             break
@@ -583,8 +591,10 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
             ids = done.loc[done["method"] == method, "trial_id"]
             curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
             ours_step = surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), TASKS[task].basic_reward)
-            paper_step = PAPER_TABLE1.get(method, {}).get(task, (None, None))[1]
-            paper = "never" if paper_step is None else f"at {format_steps(paper_step)}"
+            in_paper = task in PAPER_TABLE1.get(method, {})
+            paper_step = PAPER_TABLE1[method][task][1] if in_paper else None
+            paper = ("not in Table 1" if not in_paper else "never" if paper_step is None
+                     else f"at {format_steps(paper_step)}")
             checkable = paper_step is None or paper_step <= budget
             ours_text = "never" if ours_step is None else f"from {format_steps(ours_step)}"
             claims.append(f"{method} ({runs_text(len(ids))}): paper {paper}, ours {ours_text}"

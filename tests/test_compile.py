@@ -8,7 +8,6 @@ from dataclasses import replace
 import pytest
 import torch
 
-from algorithms.asilfd import ASILfD
 from harness.cli import main
 from harness.registry import get_algo
 from harness.sweep.grid import expand, load_sweep
@@ -19,21 +18,30 @@ from tests.test_sweep import write_sweep
 from tests.test_trainer import metrics, tiny_run, train
 
 
-def critic_loss_and_grads(compiled: bool) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
+def critic_loss_and_grads(algo_name: str, compiled: bool) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
     task = get_task("Hopper-v5")
-    algo = ASILfD(task.obs_dim, task.act_dim, 1.0, get_algo("asilfd").make_config(task, {}), seed=0)
+    entry = get_algo(algo_name)
+    algo = entry.cls(task.obs_dim, task.act_dim, 1.0, entry.make_config(task, {}), seed=0)
     if compiled:
         algo.compile_update()
+        assert is_compiled(algo.critic_loss)
     batch = one_batch(task.obs_dim, task.act_dim)
+    if hasattr(algo, "relabel"):  # SAIL's batches carry the discriminator's reward, as its sample_batch makes them
+        batch = algo.relabel(batch)
     for _ in range(2):  # the second call runs the compiled graph, not the tracing
         loss, _ = algo.critic_loss(batch)
     grads = torch.autograd.grad(loss, list(algo.critics.parameters()))
     return loss.detach(), list(grads), algo.torch_rng.get_state()
 
 
-def test_compiled_critic_loss_equals_eager_on_one_batch_and_draws_the_same_noise():
-    eager_loss, eager_grads, eager_rng = critic_loss_and_grads(compiled=False)
-    loss, grads, rng = critic_loss_and_grads(compiled=True)
+def is_compiled(method) -> bool:
+    return hasattr(method, "_torchdynamo_orig_callable")  # what torch.compile's wrapper carries
+
+
+@pytest.mark.parametrize("algo", ["asilfd", "redq", "opolo", "sail"])  # a critic subset; OPOLO adds a term
+def test_compiled_critic_loss_equals_eager_on_one_batch_and_draws_the_same_noise(algo):
+    eager_loss, eager_grads, eager_rng = critic_loss_and_grads(algo, compiled=False)
+    loss, grads, rng = critic_loss_and_grads(algo, compiled=True)
     assert loss.item() == pytest.approx(eager_loss.item(), rel=1e-5)
     for a, b in zip(eager_grads, grads):
         torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-6)
@@ -42,8 +50,10 @@ def test_compiled_critic_loss_equals_eager_on_one_batch_and_draws_the_same_noise
 
 def test_a_compiled_run_resumes_exactly_and_stays_near_the_eager_run(tmp_path, demos_dir):
     run = tiny_run(demos_dir, steps=400, compile=True)
-    train(run, tmp_path / "split")
-    Trainer.resume(tmp_path / "split", steps=600, progress=False).train()
+    assert is_compiled(train(run, tmp_path / "split").algo.critic_loss)
+    resumed = Trainer.resume(tmp_path / "split", steps=600, progress=False)
+    assert is_compiled(resumed.algo.critic_loss)
+    resumed.train()
     train(replace(run, steps=600), tmp_path / "whole")
     rows = metrics(tmp_path / "whole")
     assert len(rows) >= 3 and metrics(tmp_path / "split") == rows

@@ -179,6 +179,14 @@ def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differ
     assert "Mean paired difference (terminal − default) over 2 seeds: 15 [0, 30]" in block
 
 
+def test_baselines_without_an_asilfd_run_leave_the_figure4_claim_out(tmp_path):
+    copy_reference(tmp_path)
+    for seed in (10, 20, 30):
+        write_run(tmp_path / "baselines", f"dac_Hopper-v5_expert_s{seed}", seed, [100.0] * 15, algo="dac")
+    text = evidence.render(tmp_path)
+    assert "**Figure 4 at 30k**" not in text and "| dac | 10, 20, 30 |" in text
+
+
 def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(tmp_path):
     copy_reference(tmp_path)
     admitted = [0.0] * 10 + [1.0] * 5  # B_e's first admission shows at the 11th evaluation (22,037)

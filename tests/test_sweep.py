@@ -37,6 +37,9 @@ def write_sweep(path: Path, name: str = "tiny", **changes) -> Path:
 @pytest.mark.parametrize("changes, message", [
     ({"seed": [1]}, "tiny.yaml: seed: unknown key. Did you mean 'seeds'?"),
     ({"compile": "yes"}, "tiny.yaml: compile: must be true or false, got 'yes'"),
+    ({"compile": 1}, "tiny.yaml: compile: must be true or false, got 1"),
+    ({"compile": True, "algorithms": ["asilfd", "iql"], "variants": []},
+     "tiny.yaml: compile: iql cannot be compiled (--compile: the TD3 family)"),
     ({"seeds": "ten"}, "tiny.yaml: seeds: must be a non-empty list of integers, not a string"),
     ({"seeds": [1, "2"]}, "tiny.yaml: seeds: must be an integer, not a string '2'"),
     ({"algorithms": ["asilfdd"]}, "tiny.yaml: algorithms: unknown algorithm 'asilfdd'. Did you mean 'asilfd'?"),

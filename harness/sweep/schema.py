@@ -258,6 +258,10 @@ def read_sweep_file(name_or_path: str | Path) -> Sweep:
     compile_losses = data.get("compile", False)
     if not isinstance(compile_losses, bool):
         raise r.fail("compile", f"must be true or false, got {compile_losses!r}")
+    uncompilable = [a for a in algorithms if compile_losses and not ALGORITHMS[a].cls.COMPILABLE]
+    if uncompilable:
+        raise r.fail("compile", f"{', '.join(uncompilable)} cannot be compiled (--compile: the TD3 family); "
+                     "run them in a sweep without it")
     res = r.keys(data.get("resources") or {}, "resources", ("cpu", "gpu"))
     resources = Resources(cpu=r.integer(res.get("cpu", 1), "resources.cpu", 1),
                           gpu=r.number(res.get("gpu", 0), "resources.gpu", 0))
