@@ -49,9 +49,17 @@ def resolve_precision(precision: str, device_type: str, flags: set[str] | None =
 
 
 def update_precision(device: torch.device, precision: str) -> torch.autocast:
-    """The context every update (online and pre-training) runs in."""
+    """The context every update (online and pre-training) runs in.
+
+    Without autocast's weight cache: the cache keeps one bfloat16 copy of each weight for as long
+    as the context lasts, and optimizer steps inside it change the float32 weights, not the copy.
+    With it, the 10k steps of a pre-training phase (one context) all ran the first step's weights
+    and behaviour cloning failed (BC loss 0.22 against 0.05); online, the actor update of a step
+    saw the critics as they were before that step's critic update, and with ``utd`` > 1 every
+    critic update of a step used the first one's critics.
+    """
     import torch
 
     if precision not in PRECISIONS:
         raise ValueError(f"precision {precision!r} is not one of {PRECISIONS}")
-    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16", cache_enabled=False)

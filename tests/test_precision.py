@@ -81,6 +81,39 @@ def test_bf16_keeps_the_output_layers_in_float32_so_large_q_values_stay_resolved
         assert algo.critics(batch.obs, batch.actions).unique().numel() < 10
 
 
+def test_an_optimizer_step_inside_the_bf16_context_reaches_the_next_forward():
+    """Autocast's weight cache would keep serving the bf16 copy made before the step."""
+    torch.manual_seed(0)
+    layer, x = torch.nn.Linear(8, 8), torch.randn(4, 8)
+    optimizer = torch.optim.SGD(layer.parameters(), lr=1.0)
+    with update_precision(CPU, "bf16"):
+        before = layer(x)
+        before.sum().backward()
+        optimizer.step()
+        after = layer(x)
+        assert not torch.equal(after, before)
+    with update_precision(CPU, "bf16"):
+        torch.testing.assert_close(layer(x), after, rtol=0, atol=0)  # what a fresh context computes
+
+
+def test_bf16_behaviour_cloning_learns_as_fp32(demos_dir):
+    """Pre-training runs thousands of steps in one context: with stale weights BC stalled at 0.22."""
+    from algorithms.pretraining import behaviour_cloning
+    from harness.demos import load_demos
+
+    task = get_task("Hopper-v5")
+    demos = load_demos("expert", task, demos_dir)
+    obs, actions = torch.as_tensor(demos.obs), torch.as_tensor(demos.actions)
+    losses = {}
+    for p in ("fp32", "bf16"):
+        torch.manual_seed(0)
+        actor = get_algo("redq_bc").cls(task.obs_dim, task.act_dim, 1.0,
+                                        get_algo("redq_bc").make_config(task, {}), seed=0).actor
+        with update_precision(CPU, p):
+            losses[p] = behaviour_cloning(actor, obs, actions, 400, 256, 1e-3, np.random.default_rng(0))["bc_loss"]
+    assert losses["fp32"] < 0.2 and losses["bf16"] == pytest.approx(losses["fp32"], rel=0.15), losses
+
+
 def test_fp32_context_changes_nothing():
     task = get_task("Hopper-v5")
     cfg = get_algo("asilfd").make_config(task, {})
