@@ -143,8 +143,9 @@ class BCPretraining(_Pretrained):
     def pretrain(self, demos: Demonstrations | None) -> dict[str, float]:
         if demos is None:  # --demos none: nothing to clone, the method is its base algorithm
             return {}
-        obs = torch.as_tensor(demos.obs, device=self.device)
-        actions = torch.as_tensor(demos.actions, device=self.device)
+        # Copies: a sweep's demos arrive through Ray as read-only arrays, which torch will not share.
+        obs = torch.tensor(demos.obs, device=self.device)
+        actions = torch.tensor(demos.actions, device=self.device)
         metrics = behaviour_cloning(
             self.actor, obs, actions, self.cfg.bc_steps, self.cfg.batch_size, self.cfg.actor_lr, self.rng
         )
