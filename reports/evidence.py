@@ -664,6 +664,14 @@ def render(root: Path) -> str:
              "## bf16 against fp32 (our A-SILfD, expert demos, seeds 10, 20, 30, 30k steps)", ""]
     for task in ("Hopper-v5", "Walker2d-v5"):
         lines += precision_block(runs, task)
+    fixed = load_runs(root / "bf16_cache_fix")
+    if not fixed.empty:
+        lines += ["### bf16 after the weight-cache fix", "",
+                  "The bf16 runs above ran with autocast's weight cache on, so each step's actor update saw the "
+                  "critics from before that step's critic update (BENCHMARKS.md, 2026-12-15). The same command "
+                  "with the fix (`evidence/bf16_cache_fix/`), against the same float32 runs:", ""]
+        for task in sorted(fixed["task"].unique()):
+            lines += precision_block(pd.concat([fixed, runs[runs["precision"] == "fp32"]]), task, "####")
     superseded = load_runs(root / "superseded" / "bf16_output_layers")
     if not superseded.empty:
         lines += ["### Superseded: bf16 with the output layers in bf16 too", "",
