@@ -51,12 +51,13 @@ def resolve_precision(precision: str, device_type: str, flags: set[str] | None =
 def update_precision(device: torch.device, precision: str) -> torch.autocast:
     """The context every update (online and pre-training) runs in.
 
-    Without autocast's weight cache: the cache keeps one bfloat16 copy of each weight for as long
-    as the context lasts, and optimizer steps inside it change the float32 weights, not the copy.
-    With it, the 10k steps of a pre-training phase (one context) all ran the first step's weights
-    and behaviour cloning failed (BC loss 0.22 against 0.05); online, the actor update of a step
-    saw the critics as they were before that step's critic update, and with ``utd`` > 1 every
-    critic update of a step used the first one's critics.
+    Without autocast's weight cache: the cache keeps one bfloat16 copy of each weight (a leaf that
+    requires grad) for as long as the context lasts, and optimizer steps inside it change the
+    float32 weights, not the copy. With it, the 10k steps of a pre-training phase (one context)
+    all ran the first step's weights and behaviour cloning failed (BC loss 0.22 against 0.05),
+    and with ``utd`` > 1 every critic update of a step used the first one's critics. At ``utd`` 1
+    no weight is used twice with gradients in one context (the actor's loss reads detached critic
+    weights), so online A-SILfD ran the same with and without it, bit for bit.
     """
     import torch
 

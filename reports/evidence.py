@@ -269,14 +269,15 @@ def first_difference(a: pd.DataFrame, b: pd.DataFrame) -> str:
     return f"{longer['step'].iloc[len(shorter)]:,} (the other run had ended)"
 
 
-def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra: Sequence[Extra] = ()) -> list[str]:
+def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra: Sequence[Extra] = (),
+                 baseline: str = "default") -> list[str]:
     """One switch against our default, seed by seed, on the last window. A seed's two runs are
     identical until the switch first acts, so the pair differs only in what comes after it."""
     if switched.empty:
         return ["No finished run of it yet.", ""]
     lo, hi = WINDOWS[-1]
     lines = ["| seed | " + "".join(f"{header} | " for header, _ in extra) + "first evaluation that differs | "
-             f"{window(lo, hi)} default | {name} | {name} − default |", "|---|" + "---|" * (len(extra) + 4)]
+             f"{window(lo, hi)} {baseline} | {name} | {name} − {baseline} |", "|---|" + "---|" * (len(extra) + 4)]
     diffs = []
     for seed, other in switched.groupby("seed"):
         mine = default[default["seed"] == seed]
@@ -284,7 +285,7 @@ def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra
             raise ValueError(f"seed {seed}: more than one run of a kind ({sorted({*mine['run'], *other['run']})})")
         a, b = window_means(mine, lo, hi), window_means(other, lo, hi)
         if a.empty:
-            lines.append(f"| {seed} | " + "– | " * (len(extra) + 1) + f"(no default run) | {fmt(b.iloc[0])} | – |")
+            lines.append(f"| {seed} | " + "– | " * (len(extra) + 1) + f"(no {baseline} run) | {fmt(b.iloc[0])} | – |")
             continue
         diffs.append(b.iloc[0] - a.iloc[0])
         cells = [cell(mine, other) for _, cell in extra]
@@ -292,7 +293,7 @@ def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra
                      f"{fmt(a.iloc[0])} | {fmt(b.iloc[0])} | {fmt(diffs[-1])} |")
     if len(diffs) >= 2:
         mean, d_lo, d_hi = interval_estimate([np.asarray(diffs)], mean_of)
-        lines += ["", f"Mean paired difference ({name} − default) over {len(diffs)} seeds: {fmt(mean)} "
+        lines += ["", f"Mean paired difference ({name} − {baseline}) over {len(diffs)} seeds: {fmt(mean)} "
                   f"[{fmt(d_lo)}, {fmt(d_hi)}] (bootstrap over seeds)."]
     return [*lines, ""]
 
@@ -666,12 +667,15 @@ def render(root: Path) -> str:
         lines += precision_block(runs, task)
     fixed = load_runs(root / "bf16_cache_fix")
     if not fixed.empty:
+        before = runs[(runs["precision"] == "bf16") & (runs["algo"] == "asilfd")]
         lines += ["### bf16 after the weight-cache fix", "",
-                  "The bf16 runs above ran with autocast's weight cache on, so each step's actor update saw the "
-                  "critics from before that step's critic update (BENCHMARKS.md, 2026-12-15). The same command "
-                  "with the fix (`evidence/bf16_cache_fix/`), against the same float32 runs:", ""]
+                  "The bf16 runs above ran with autocast's weight cache on (BENCHMARKS.md, 2026-12-15), which served "
+                  "stale weights to a network used with gradients twice in one update context (pre-training, "
+                  "`utd` > 1). The same command after the fix (`evidence/bf16_cache_fix/`), paired with the run "
+                  "before it:", ""]
         for task in sorted(fixed["task"].unique()):
-            lines += precision_block(pd.concat([fixed, runs[runs["precision"] == "fp32"]]), task, "####")
+            lines += [f"#### {task}", "", *paired_block(before[before["task"] == task],
+                                                        fixed[fixed["task"] == task], "fixed", baseline="before")]
     superseded = load_runs(root / "superseded" / "bf16_output_layers")
     if not superseded.empty:
         lines += ["### Superseded: bf16 with the output layers in bf16 too", "",

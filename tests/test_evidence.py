@@ -187,18 +187,16 @@ def test_baselines_without_an_asilfd_run_leave_the_figure4_claim_out(tmp_path):
     assert "**Figure 4 at 30k**" not in text and "| dac | 10, 20, 30 |" in text
 
 
-def test_bf16_runs_after_the_cache_fix_are_set_against_the_same_fp32_runs(tmp_path):
+def test_bf16_runs_after_the_cache_fix_are_paired_with_the_runs_before_it(tmp_path):
     copy_reference(tmp_path)
-    for seed in (10, 20, 30):
-        write_run(tmp_path / "check", f"asilfd_Hopper-v5_expert_fp32_s{seed}", seed, [400.0] * 15)
+    for seed in (10, 20):
         write_run(tmp_path / "check", f"asilfd_Hopper-v5_expert_bf16_s{seed}", seed, [100.0] * 15, precision="bf16")
-        write_run(tmp_path / "bf16_cache_fix", f"asilfd_Hopper-v5_expert_bf16_s{seed}", seed, [390.0] * 15,
-                  precision="bf16")
-    text = evidence.render(tmp_path)
-    fixed = text.split("### bf16 after the weight-cache fix")[1].split("\n### ")[0]
-    assert "#### Hopper-v5" in fixed and "bf16 390 / 390 / 390 (mean 390); fp32 400 / 400 / 400 (mean 400)" in fixed
-    before = text.split("## bf16 against fp32")[1].split("### bf16 after")[0]
-    assert "bf16 100 / 100 / 100 (mean 100)" in before  # the runs before the fix keep their own table
+    write_run(tmp_path / "bf16_cache_fix", "asilfd_Hopper-v5_expert_bf16_s10", 10, [100.0] * 15, precision="bf16")
+    write_run(tmp_path / "bf16_cache_fix", "asilfd_Hopper-v5_expert_bf16_s20", 20, [100.0] * 14 + [160.0],
+              precision="bf16")
+    fixed = evidence.render(tmp_path).split("### bf16 after the weight-cache fix")[1].split("\n### ")[0]
+    assert "#### Hopper-v5" in fixed and "| 10 | never | 100 | 100 | 0 |" in fixed
+    assert "| 20 | 30,037 | 100 | 110 | 10 |" in fixed
 
 
 def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(tmp_path):
