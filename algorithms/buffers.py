@@ -135,11 +135,14 @@ class DeviceMirror:
 
     def __init__(self, buffer: ReplayBuffer, device: torch.device):
         self.buffer, self.device = buffer, device
-        widths = [int(np.prod(getattr(buffer, name).shape[1:])) for name in BATCH_FIELDS]
-        self.columns = dict(zip(BATCH_FIELDS, np.cumsum([0, *widths])[:-1].tolist()))
-        self.widths = dict(zip(BATCH_FIELDS, widths))
+        shapes = [getattr(buffer, name).shape[1:] for name in BATCH_FIELDS]
+        widths = [int(np.prod(shape)) for shape in shapes]
+        ends = np.cumsum(widths).tolist()
+        self.layout = [(name, end - width, end, shape)
+                       for name, shape, width, end in zip(BATCH_FIELDS, shapes, widths, ends)]
+        """each field's columns in ``rows`` and its shape per transition"""
         # Grown with the buffer, not its capacity: B_e's 1e6 rows would be 0.9 GB on Ant, mostly empty.
-        self.rows = torch.empty((min(buffer.capacity, MIRROR_ROWS), sum(widths)), dtype=torch.float32, device=device)
+        self.rows = torch.empty((min(buffer.capacity, MIRROR_ROWS), ends[-1]), dtype=torch.float32, device=device)
         self.copied = 0  # buffer.writes at the last update
 
     def update(self) -> None:
@@ -162,12 +165,7 @@ class DeviceMirror:
         if self.copied != self.buffer.writes:
             self.update()
         packed = self.rows[idx]
-        fields = {}
-        for name in BATCH_FIELDS:
-            column, width = self.columns[name], self.widths[name]
-            shape = getattr(self.buffer, name).shape[1:]
-            fields[name] = packed[:, column:column + width].reshape(len(idx), *shape)
-        return fields
+        return {name: packed[:, lo:hi].reshape(len(idx), *shape) for name, lo, hi, shape in self.layout}
 
 
 def to_batch(parts: list[dict[str, torch.Tensor]]) -> Batch:
