@@ -45,14 +45,16 @@ def main() -> None:
         loop.step()
     names = ("critic_loss",) if args.losses == "critic" else ("critic_loss", "actor_loss")
     eager = {name: getattr(algo, name) for name in names}
-    # The critic loss as `harness run --compile` compiles it; the actor loss with dynamic=None: its λ
-    # schedule reads env_steps, which dynamo then turns into a symbol (one recompile, not one per step).
-    compiled = {name: torch.compile(fn, dynamic=False if name == "critic_loss" else None) for name, fn in eager.items()}
 
     def use(losses: dict) -> None:
         for name, fn in losses.items():
             setattr(algo, name, fn)
 
+    algo.compile_update()  # the critic loss exactly as `harness run --compile` compiles it
+    compiled = {"critic_loss": algo.critic_loss}
+    if "actor_loss" in names:  # dynamic=None: λ reads env_steps, which dynamo then makes a symbol (one recompile)
+        compiled["actor_loss"] = torch.compile(eager["actor_loss"], dynamic=None)
+    use(eager)
     eager_first = timed_rate(loop.step, args.steps)
     use(compiled)
     start = time.perf_counter()
