@@ -167,25 +167,33 @@ def missing(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
     return [f"Not run yet: no finished run of *{name}*." for name, frame in groups if frame.empty]
 
 
+def window_comparisons(a: pd.DataFrame, b: pd.DataFrame) -> list[tuple[int, int, pd.Series, pd.Series, dict | None]]:
+    """For each window: its bounds, each group's per-run means, and ``compare`` of them (None where
+    a group has fewer than two runs there)."""
+    out = []
+    for lo, hi in WINDOWS:
+        ma, mb = window_means(a, lo, hi), window_means(b, lo, hi)
+        out.append((lo, hi, ma, mb, compare(ma.to_numpy(), mb.to_numpy()) if min(len(ma), len(mb)) >= 2 else None))
+    return out
+
+
 def comparison_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
     """Two groups of runs: per-run window means, then the statistics for each window."""
     if missing(groups):
         return missing(groups)
     (name_a, a), (name_b, b) = groups
+    comparisons = window_comparisons(a, b)
     lines = []
-    for lo, hi in WINDOWS:
-        ma, mb = window_means(a, lo, hi), window_means(b, lo, hi)
+    for lo, hi, ma, mb, _ in comparisons:
         lines.append(f"- {window(lo, hi)}: {name_a} " + " / ".join(fmt(v) for v in ma)
                      + f" (mean {fmt(ma.mean())}); {name_b} " + " / ".join(fmt(v) for v in mb)
                      + f" (mean {fmt(mb.mean())})")
     lines += ["", f"| window | runs {name_a} / {name_b} | mean {name_a} | mean {name_b} | difference [95% CI] "
               f"| Mann-Whitney p | P({name_a} > {name_b}) [95% CI] |", "|---|---|---|---|---|---|---|"]
-    for lo, hi in WINDOWS:
-        ma, mb = window_means(a, lo, hi), window_means(b, lo, hi)
-        if len(ma) < 2 or len(mb) < 2:
+    for lo, hi, ma, mb, c in comparisons:
+        if c is None:
             lines.append(f"| {window(lo, hi)} | {len(ma)} / {len(mb)} | (statistics need two runs a side) ||||| ")
             continue
-        c = compare(ma.to_numpy(), mb.to_numpy())
         lines.append(f"| {window(lo, hi)} | {c['n_a']} / {c['n_b']} | {fmt(c['mean_a'])} | "
                      f"{fmt(c['mean_b'])} | {fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}] | "
                      f"{c['p_mannwhitney']:.2f} | {c['p_improve']:.2f} [{c['p_improve_lo']:.2f}, "
@@ -498,18 +506,25 @@ def runs_text(n: int) -> str:
     return f"{n} run" + "s" * (n != 1)
 
 
-def paper_text_block(default: SweepResults | None, paper_text: SweepResults | None) -> list[str]:
-    """The paper-text configuration against the default A-SILfD on Hopper-v5, over the steps both ran."""
-    if paper_text is None or paper_text.trials[paper_text.trials["status"] == FINISHED].empty:
-        return ["No finished trial of `evidence/fidelity_paper_text/` yet.", ""]
+def paper_text_groups(default: SweepResults | None,
+                      paper_text: SweepResults) -> tuple[int, list[tuple[str, pd.DataFrame]]]:
+    """The paper-text trials' budget, and the evaluations of the finished Hopper-v5 runs: the
+    default A-SILfD's (where the fidelity sweep has any) and the paper text's."""
     text = for_task(paper_text, "Hopper-v5")
     text_done = text.trials[text.trials["status"] == FINISHED]
-    horizon = int(text_done["steps"].min())
     groups = [("paper text", text.evals[text.evals["trial_id"].isin(text_done["trial_id"])])]
     if default is not None:
         hop = for_task(default, "Hopper-v5")
         done = hop.trials[(hop.trials["status"] == FINISHED) & (hop.trials["method"] == "asilfd")]
         groups.insert(0, ("default", hop.evals[hop.evals["trial_id"].isin(done["trial_id"])]))
+    return int(text_done["steps"].min()) if len(text_done) else 0, groups
+
+
+def paper_text_block(default: SweepResults | None, paper_text: SweepResults | None) -> list[str]:
+    """The paper-text configuration against the default A-SILfD on Hopper-v5, over the steps both ran."""
+    if paper_text is None or paper_text.trials[paper_text.trials["status"] == FINISHED].empty:
+        return ["No finished trial of `evidence/fidelity_paper_text/` yet.", ""]
+    horizon, groups = paper_text_groups(default, paper_text)
     windows = [(lo, min(lo + 20_000, horizon)) for lo in range(0, horizon, 20_000)]
     lines = [f"Mean evaluation return per run over windows of the first {horizon // 1000}k steps (the paper-text "
              "trials' budget):", "", "| window | " + " | ".join(f"{name} per run (mean)" for name, _ in groups) + " |",
@@ -552,11 +567,9 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
              "Each line is computed from the section it names; \"not resolved\" means the runs so far cannot tell.", ""]
     if not ours.empty and not reference.empty:
         parts, beyond = [], []
-        for lo, hi in WINDOWS:
-            ma, mb = window_means(ours, lo, hi), window_means(reference, lo, hi)
-            if len(ma) < 2 or len(mb) < 2:
+        for lo, hi, _, _, c in window_comparisons(ours, reference):
+            if c is None:
                 continue
-            c = compare(ma.to_numpy(), mb.to_numpy())
             if (c["diff_hi"] < 0 or c["diff_lo"] > 0) and c["p_mannwhitney"] <= ORDERING_P:
                 beyond.append(f"{'lower' if c['diff'] < 0 else 'higher'} over {window(lo, hi)}")
             parts.append(f"{fmt(c['mean_a'])} against {fmt(c['mean_b'])} over {window(lo, hi)} (difference "
@@ -604,16 +617,10 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
         lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** (fidelity sweep; surpassing the basic reward "
                      f"{TASKS[task].basic_reward:g}): " + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
     if paper_text is not None and fidelity is not None:
-        text, default = for_task(paper_text, "Hopper-v5"), for_task(fidelity, "Hopper-v5")
-        text_ids = text.trials.loc[text.trials["status"] == FINISHED, "trial_id"]
-        default_ids = default.trials.loc[(default.trials["status"] == FINISHED)
-                                         & (default.trials["method"] == "asilfd"), "trial_id"]
-        if len(text_ids) and len(default_ids):
-            horizon = int(text.trials.loc[text.trials["trial_id"].isin(text_ids), "steps"].min())
-            lo = horizon - 20_000
-
-            a, b = (trial_window_means(r.evals[r.evals["trial_id"].isin(ids)], lo, horizon).to_numpy()
-                    for r, ids in ((text, text_ids), (default, default_ids)))
+        horizon, groups = paper_text_groups(fidelity, paper_text)
+        lo = horizon - 20_000
+        b, a = (trial_window_means(evals, lo, horizon).to_numpy() for _, evals in groups)
+        if len(a) and len(b):
             o = Ordering("paper text", "default", a, b)
             lines.append(f"- **The paper-text configuration** (Hopper-v5, {window(lo, horizon)}): "
                          f"{fmt(a.mean())} ({runs_text(len(a))}) against the default's {fmt(b.mean())} "
