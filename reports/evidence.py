@@ -46,7 +46,7 @@ import yaml
 from scipy.stats import mannwhitneyu
 
 from harness.errors import HarnessError
-from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status
+from harness.rundir import CONFIG_FILE, METRICS_FILE, TRIALS_DIR, read_status
 from harness.tasks import TASKS
 from reports import stats
 from reports.load import FINISHED, SweepResults, load_sweep, ordered
@@ -437,6 +437,12 @@ def paper_orderings(scores: pd.DataFrame) -> list[Ordering]:
             for a, b in PAPER_PAIRS]
 
 
+def pretrained_return(run_dir: Path) -> float:
+    """``PRETRAINED`` as a run logged it (every row repeats it), nan when the run has no offline phase."""
+    metrics = pd.read_csv(run_dir / METRICS_FILE, nrows=1)
+    return float(metrics[PRETRAINED].iloc[0]) if PRETRAINED in metrics else np.nan
+
+
 def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     """One task of the fidelity sweep: checkpoints, thresholds, orderings, curves."""
     mine = for_task(results, task)
@@ -451,11 +457,14 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
              f"Normalised return = evaluation return ÷ the basic reward {basic:g}; steps: the step after which the "
              "seed-mean curve (trailing mean of 5 evaluations) stays above the threshold to the end of the "
              "run (`reports.table1`, Table 1's rule); \"No\" = never within the budget.", "",
-             f"| method | finished runs (seeds) | {head} | " + " | ".join(f"steps to {t}" for t in THRESHOLDS) + " |",
-             "|---|---|" + "---|" * (2 * len(CHECKPOINTS) + len(THRESHOLDS))]
+             "After pre-training: the return of the policy the offline phase produced (BC for redq_bc, offline "
+             "TD on the demos for redq_lfd), before its first online step; – for a method without one.", "",
+             f"| method | finished runs (seeds) | after pre-training per run | {head} | "
+             + " | ".join(f"steps to {t}" for t in THRESHOLDS) + " |",
+             "|---|---|---|" + "---|" * (2 * len(CHECKPOINTS) + len(THRESHOLDS))]
     for method in methods:
-        ids = done.loc[done["method"] == method, "trial_id"]
-        seeds = ", ".join(str(s) for s in sorted(done.loc[done["method"] == method, "seed"]))
+        runs = done[done["method"] == method].sort_values("seed")
+        ids, seeds = runs["trial_id"], ", ".join(map(str, runs["seed"]))
         cells = []
         for c in CHECKPOINTS:
             values = np.array([curves[t].get(c, np.nan) for t in ids], float)
@@ -464,7 +473,8 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
         mean_curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
         cells += [format_steps(surpass_step(mean_curve["x"].to_numpy(), mean_curve["mean"].to_numpy(), t))
                   for t in THRESHOLDS]
-        lines.append(f"| {method} | {len(ids)} ({seeds}) | " + " | ".join(cells) + " |")
+        pretrained = " / ".join(fmt(pretrained_return(mine.path / TRIALS_DIR / t)) for t in ids)
+        lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | " + " | ".join(cells) + " |")
     scores = stats.run_scores(mine)
     lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
               "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "
