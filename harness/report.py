@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from reports import stats
     from reports.load import load_sweep, resolve_sweep
-    from reports.pdf import build_report
+    from reports.pdf import REPORT_PDF, build_report
     from reports.runs import is_run_dir, load_runs
 
     if args.reps is not None and not 1 <= args.reps <= MAX_REPS:
@@ -46,7 +46,7 @@ def main(args: argparse.Namespace) -> int:
         raise HarnessError(f"{not_runs[0]} is not a run directory (no config.yaml): report one sweep, or "
                            "one or more run directories")
     reps = args.reps if args.reps is not None else stats.REPS
-    report = build_report(results, args.out or results.path / "report.pdf", reps=reps)
+    report = build_report(results, args.out or results.path / REPORT_PDF, reps=reps)
     not_finished = int((results.trials["status"] != "finished").sum())
     print(f"report: {report.pdf} ({len(report.pages)} pages: {', '.join(report.pages)})")
     print(f"figures and tables: {report.folder}/ ({len(report.files) - 1} files)")

@@ -50,6 +50,7 @@ from harness.rundir import CONFIG_FILE, METRICS_FILE, TRIALS_DIR, read_status
 from harness.tasks import TASKS
 from reports import stats
 from reports.load import FINISHED, SweepResults, load_sweep, ordered
+from reports.pdf import CURVES_FIGURE, REPORT_PDF
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
@@ -443,6 +444,27 @@ def pretrained_return(run_dir: Path) -> float:
     return float(metrics[PRETRAINED].iloc[0]) if PRETRAINED in metrics else np.nan
 
 
+def committed_report_block(results: SweepResults) -> list[str]:
+    """The sweep's report as committed beside its trials (``harness report``'s default place), and
+    whether it was drawn from exactly the trials finished there, so a stale figure says so."""
+    folder = (results.path / REPORT_PDF).with_suffix("")  # where ``harness report SWEEP_DIR`` puts them
+    redraw = f"`harness report {results.path.as_posix()}`"
+    if not (folder / "trials.csv").exists():
+        return [f"{redraw} draws its figures (none committed yet).", ""]
+    listed = pd.read_csv(folder / "trials.csv")
+    drawn = set(listed.loc[listed["status"] == FINISHED, "trial_id"])
+    finished = set(results.trials.loc[results.trials["status"] == FINISHED, "trial_id"])
+    where = f"`{folder.as_posix()}.pdf` and its figures and tables in `{folder.as_posix()}/`"
+    if drawn == finished:
+        state = f"drawn by {redraw} from all {len(finished)} finished trials"
+    else:
+        state = (f"**out of date**: drawn from {len(drawn & finished)} of the {len(finished)} finished trials"
+                 + (f" and {len(drawn - finished)} that are not" if drawn - finished else "")
+                 + f"; {redraw} redraws it")
+    return [f"The sweep's report: {where}, {state}.", "",
+            f"![Learning curves of the fidelity sweep]({folder.as_posix()}/{CURVES_FIGURE}.png)", ""]
+
+
 def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     """One task of the fidelity sweep: checkpoints, thresholds, orderings, curves."""
     mine = for_task(results, task)
@@ -711,11 +733,11 @@ def render(root: Path) -> str:
               *methods_block(figure4)]
     lines += ["## Fidelity sweep: A-SILfD and the REDQ family at 100k steps (`sweeps/fidelity.yaml`)", "",
               "Hopper-v5 and Walker2d-v5, expert demos, seeds 10, 20, 30, 10 evaluation episodes every 2000 steps; "
-              "run in chunks of whole trials and committed trial by trial (`evidence/README.md`). "
-              "`harness report evidence/fidelity` draws its figures.", ""]
+              "run in chunks of whole trials and committed trial by trial (`evidence/README.md`).", ""]
     if fidelity is None:
         lines += ["No trial of the fidelity sweep has been committed yet.", ""]
     else:
+        lines += committed_report_block(fidelity)
         for task in ("Hopper-v5", "Walker2d-v5"):
             lines += fidelity_task_block(fidelity, task)
     lines += ["## The paper-text configuration of A-SILfD (`sweeps/fidelity_paper_text.yaml`)", "",

@@ -266,11 +266,16 @@ def curve_notes(results: SweepResults, table: pd.DataFrame) -> list[str]:
     return notes
 
 
+REPORT_PDF = "report.pdf"
+"""the report's file name in a sweep or run directory, when ``--out`` names none"""
+CURVES_FIGURE = "figure4_learning_curves"
+
+
 def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS) -> Report:
     """Write the PDF at ``out`` and its figures and tables into the folder ``out`` without suffix."""
     out = Path(out)
     if out.is_dir():
-        out = out / "report.pdf"
+        out = out / REPORT_PDF
     if out.suffix.lower() != ".pdf":
         out = out.with_suffix(".pdf") if not out.suffix else out.with_name(out.name + ".pdf")
     report = Report(pdf=out, folder=out.with_suffix(""))
@@ -302,7 +307,7 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
         _write_figure(report, pdf, metadata_page(results), None, "metadata")
         if results.configs:
             _write_figure(report, pdf, config_page(results), None, "configuration")
-        _write_figure(report, pdf, figures.figure4(results, colors, notes), "figure4_learning_curves", "figure 4")
+        _write_figure(report, pdf, figures.figure4(results, colors, notes), CURVES_FIGURE, "figure 4")
         _write_figure(report, pdf, table_page(table), None, "table 1")
         for name, page, make in (("figure5_constraint", "figure 5", figures.figure5),
                                  ("figure6_ratio", "figure 6", figures.figure6)):

@@ -12,6 +12,8 @@ import yaml
 from scipy.stats import mannwhitneyu
 
 from reports import evidence
+from reports.load import load_sweep
+from reports.pdf import REPORT_PDF, build_report
 
 
 def write_run(root: Path, name: str, seed: int, returns: list[float], precision: str = "fp32",
@@ -152,6 +154,25 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     paper = text.split("## The paper-text configuration")[1]
     assert "| 0k–20k | 3600 / 3610 / 3620 (3610) | 350 / 350 (350) |" in paper
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
+
+
+def test_the_committed_report_is_linked_and_called_out_of_date_when_a_trial_finished_after_it(tmp_path):
+    copy_reference(tmp_path)
+    sweep = tmp_path / "fidelity"
+    for seed in (10, 20):
+        write_trial(sweep, "asilfd", seed, 900.0, steps=20_000)
+    assert "`harness report " in evidence.render(tmp_path) and "(none committed yet)" in evidence.render(tmp_path)
+    build_report(load_sweep(sweep), sweep / REPORT_PDF, reps=20)  # where `harness report evidence/fidelity` puts it
+    text = evidence.render(tmp_path).split("## Fidelity sweep")[1]
+    folder = (sweep / "report").as_posix()
+    assert f"`{folder}.pdf` and its figures and tables in `{folder}/`, drawn by `harness report " in text
+    assert "from all 2 finished trials." in text
+    link = text.split("](")[1].split(")")[0]
+    assert link == f"{folder}/figure4_learning_curves.png" and Path(link).is_file()
+    write_trial(sweep, "asilfd", 30, 900.0, steps=20_000)
+    write_trial(sweep, "redq", 10, 900.0, steps=20_000, finished=False)  # running: not owed a redraw
+    text = evidence.render(tmp_path).split("## Fidelity sweep")[1]
+    assert "**out of date**: drawn from 2 of the 3 finished trials; `harness report " in text
 
 
 def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
