@@ -64,6 +64,10 @@ AUTHORS_RUNS = "authors_runs"
 RETURN = "eval/return_mean"
 PRETRAINED = "pretrain/eval_return"
 """the return of the policy an offline phase produced, before online training (runs since it was logged)"""
+Q_MEAN = "losses/q_mean"
+"""the critics' mean Q on their training batches, averaged over the updates since the last evaluation"""
+DEFAULT_GAMMA = 0.99
+"""the discount of every method here, for a trial whose config does not record one"""
 OPTIONAL_COLUMNS = {"pretrained": PRETRAINED, "insertions": "buffer/insertions", "size_e": "buffer/size_e"}
 """metrics a run may log (nan where it does not): A-SILfD's B_e admissions so far and its size"""
 
@@ -438,10 +442,18 @@ def paper_orderings(scores: pd.DataFrame) -> list[Ordering]:
             for a, b in PAPER_PAIRS]
 
 
-def pretrained_return(run_dir: Path) -> float:
-    """``PRETRAINED`` as a run logged it (every row repeats it), nan when the run has no offline phase."""
-    metrics = pd.read_csv(run_dir / METRICS_FILE, nrows=1)
-    return float(metrics[PRETRAINED].iloc[0]) if PRETRAINED in metrics else np.nan
+def logged_diagnostics(run_dir: Path) -> tuple[float, float]:
+    """What a run logged besides its evaluations: ``PRETRAINED`` (every row repeats it; nan when the
+    run has no offline phase) and the largest ``Q_MEAN`` of its online phase (nan when not logged)."""
+    metrics = pd.read_csv(run_dir / METRICS_FILE)
+    pretrained = float(metrics[PRETRAINED].iloc[0]) if PRETRAINED in metrics else np.nan
+    return pretrained, float(metrics[Q_MEAN].max()) if Q_MEAN in metrics else np.nan
+
+
+def discounted_value(per_episode: float, gamma: float, horizon: int = 1000) -> float:
+    """The value of earning ``per_episode`` evenly over ``horizon`` steps, discounted without end: the
+    scale a critic's Q should keep to (far above it, the critics overestimate)."""
+    return per_episode / horizon / (1 - gamma)
 
 
 def committed_report_block(results: SweepResults) -> list[str]:
@@ -474,6 +486,7 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     curves = stats.run_curves(mine)
     methods = ordered(done["method"].unique(), PAPER_ORDERING)
     basic = TASKS[task].basic_reward
+    gamma = float(done["params"].iloc[0].get("gamma", DEFAULT_GAMMA))
     head = " | ".join(f"{c // 1000}k IQM | {c // 1000}k mean" for c in CHECKPOINTS)
     lines = [f"### {task}", "",
              f"Normalised return = evaluation return ÷ the basic reward {basic:g}; steps: the step after which the "
@@ -481,9 +494,13 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
              "run (`reports.table1`, Table 1's rule); \"No\" = never within the budget.", "",
              "After pre-training: the return of the policy the offline phase produced (BC for redq_bc, offline "
              "TD on the demos for redq_lfd), before its first online step; – for a method without one.", "",
-             f"| method | finished runs (seeds) | after pre-training per run | {head} | "
+             "Largest mean Q: the critics' mean Q on their training batches, averaged between two evaluations "
+             f"(`{Q_MEAN}`), at its largest over the online phase. For scale, earning the basic reward evenly over "
+             f"1000 steps is worth about {discounted_value(basic, gamma):.0f} discounted (γ = {gamma:g}); critics far "
+             "above that overestimate.", "",
+             f"| method | finished runs (seeds) | after pre-training per run | largest mean Q per run | {head} | "
              + " | ".join(f"steps to {t}" for t in THRESHOLDS) + " |",
-             "|---|---|---|" + "---|" * (2 * len(CHECKPOINTS) + len(THRESHOLDS))]
+             "|---|---|---|---|" + "---|" * (2 * len(CHECKPOINTS) + len(THRESHOLDS))]
     for method in methods:
         runs = done[done["method"] == method].sort_values("seed")
         ids, seeds = runs["trial_id"], ", ".join(map(str, runs["seed"]))
@@ -495,8 +512,9 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
         mean_curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
         cells += [format_steps(surpass_step(mean_curve["x"].to_numpy(), mean_curve["mean"].to_numpy(), t))
                   for t in THRESHOLDS]
-        pretrained = " / ".join(fmt(pretrained_return(mine.path / TRIALS_DIR / t)) for t in ids)
-        lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | " + " | ".join(cells) + " |")
+        logged = [logged_diagnostics(mine.path / TRIALS_DIR / t) for t in ids]
+        pretrained, peak_q = (" / ".join(fmt(v) for v in column) for column in zip(*logged))
+        lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
     scores = stats.run_scores(mine)
     lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
               "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "

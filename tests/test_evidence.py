@@ -93,7 +93,8 @@ def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd
 
 
 def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Hopper-v5", steps: int = 100_000,
-                finished: bool = True, hidden: tuple[int, ...] = (256, 256), pretrained: float | None = None) -> None:
+                finished: bool = True, hidden: tuple[int, ...] = (256, 256), pretrained: float | None = None,
+                q_mean: float | None = None) -> None:
     """A sweep trial directory whose evaluations sit at ``level`` from 2k to ``steps``."""
     trial = sweep / "trials" / f"{algo}-{task}-expert-s{seed}"
     trial.mkdir(parents=True)
@@ -103,6 +104,8 @@ def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Ho
     metrics = {"step": [x + 13 for x in grid], "eval/return_mean": [level] * len(grid)}
     if pretrained is not None:  # a method with an offline phase logs its policy's return in every row
         metrics["pretrain/eval_return"] = [pretrained] * len(grid)
+    if q_mean is not None:  # the critics' mean Q, rising to q_mean at the last evaluation
+        metrics["losses/q_mean"] = list(np.linspace(0.0, q_mean, len(grid)))
     pd.DataFrame(metrics).to_csv(trial / "metrics.csv", index=False)
     (trial / "status.json").write_text(json.dumps({"status": "finished" if finished else "running",
                                                    "step": grid[-1] + 13}))
@@ -127,7 +130,8 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     for algo, level in levels.items():
         for k, seed in enumerate((10, 20, 30)):
             write_trial(tmp_path / "fidelity", algo, seed, level + 10 * k,
-                        pretrained=1000.0 + seed if algo == "redq_bc" else None)
+                        pretrained=1000.0 + seed if algo == "redq_bc" else None,
+                        q_mean=5000.0 * seed if algo == "redq_lfd" else None)
     write_trial(tmp_path / "fidelity", "redq", 40, 99_999.0, finished=False)  # left out
     for seed in (10, 20):
         write_trial(tmp_path / "fidelity_paper_text", "asilfd", seed, 350.0, steps=60_000, hidden=(256,))
@@ -135,8 +139,10 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     block = text.split("## Fidelity sweep")[1]
     assert "99999" not in block and "### Walker2d-v5\n\nNo finished trial yet." in block
     # 3610 / 3500 = 1.031 at 50k and 100k, its IQM over 3600, 3610, 3620 is the middle one
-    assert "| asilfd | 3 (10, 20, 30) | – / – / – | 1.031 [1.029, 1.034] | 1.031 [1.029, 1.034] |" in block
-    assert "| redq_bc | 3 (10, 20, 30) | 1010 / 1020 / 1030 |" in block  # the policy BC produced, per seed
+    assert "| asilfd | 3 (10, 20, 30) | – / – / – | – / – / – | 1.031 [1.029, 1.034] | 1.031 [1.029, 1.034] |" in block
+    assert "| redq_bc | 3 (10, 20, 30) | 1010 / 1020 / 1030 | – / – / – |" in block  # the policy BC produced
+    assert "| redq_lfd | 3 (10, 20, 30) | – / – / – | 50000 / 100000 / 150000 |" in block  # largest Q, per seed
+    assert "is worth about 350 discounted (γ = 0.99)" in block  # 3500 over 1000 steps, discounted at 0.99
     assert "| redq | 3 (10, 20, 30) |" in block and block.count("| No |") >= 3  # redq never reaches 1000
     assert "| asilfd > redq_lfd | 3 / 3 |" in block and "1.00 [1.00, 1.00] | 0.05 | holds |" in block
     assert "| redq_lfd > redq_bc | 3 / 3 | 0.603 | 0.603 | 0.50 [" in block  # equal levels: no verdict
