@@ -50,7 +50,7 @@ from harness.rundir import CONFIG_FILE, METRICS_FILE, TRIALS_DIR, read_status
 from harness.tasks import TASKS
 from reports import stats
 from reports.load import FINISHED, SweepResults, load_sweep, ordered
-from reports.pdf import CURVES_FIGURE, REPORT_PDF
+from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
@@ -461,9 +461,10 @@ def committed_report_block(results: SweepResults) -> list[str]:
     whether it was drawn from exactly the trials finished there, so a stale figure says so."""
     folder = (results.path / REPORT_PDF).with_suffix("")  # where ``harness report SWEEP_DIR`` puts them
     redraw = f"`harness report {results.path.as_posix()}`"
-    if not (folder / "trials.csv").exists():
+    drawn_from = folder / f"{TRIALS_TABLE}.csv"
+    if not drawn_from.exists():
         return [f"{redraw} draws its figures (none committed yet).", ""]
-    listed = pd.read_csv(folder / "trials.csv")
+    listed = pd.read_csv(drawn_from)
     drawn = set(listed.loc[listed["status"] == FINISHED, "trial_id"])
     finished = set(results.trials.loc[results.trials["status"] == FINISHED, "trial_id"])
     where = f"`{folder.as_posix()}.pdf` and its figures and tables in `{folder.as_posix()}/`"

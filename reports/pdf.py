@@ -269,6 +269,8 @@ def curve_notes(results: SweepResults, table: pd.DataFrame) -> list[str]:
 REPORT_PDF = "report.pdf"
 """the report's file name in a sweep or run directory, when ``--out`` names none"""
 CURVES_FIGURE = "figure4_learning_curves"
+TRIALS_TABLE = "trials"
+"""the table of every trial the report was drawn from (its .csv and .md in the report's folder)"""
 
 
 def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS) -> Report:
@@ -326,7 +328,7 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     _write_table(report, curves, "statistics_curves")
     _write_table(report, profiles, "statistics_profiles")
     trials = results.trials.drop(columns=["params"])
-    _write_table(report, trials, "trials")
+    _write_table(report, trials, TRIALS_TABLE)
     if results.configs:
         _write_table(report, config_table(results), "config")
     meta = pd.DataFrame(metadata(results, everything=True), columns=["field", "value"])

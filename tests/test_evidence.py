@@ -167,7 +167,8 @@ def test_the_committed_report_is_linked_and_called_out_of_date_when_a_trial_fini
     sweep = tmp_path / "fidelity"
     for seed in (10, 20):
         write_trial(sweep, "asilfd", seed, 900.0, steps=20_000)
-    assert "`harness report " in evidence.render(tmp_path) and "(none committed yet)" in evidence.render(tmp_path)
+    text = evidence.render(tmp_path)
+    assert "`harness report " in text and "(none committed yet)" in text
     build_report(load_sweep(sweep), sweep / REPORT_PDF, reps=20)  # where `harness report evidence/fidelity` puts it
     text = evidence.render(tmp_path).split("## Fidelity sweep")[1]
     folder = (sweep / "report").as_posix()
