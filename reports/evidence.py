@@ -46,10 +46,10 @@ import yaml
 from scipy.stats import mannwhitneyu
 
 from harness.errors import HarnessError
-from harness.rundir import CONFIG_FILE, METRICS_FILE, TRIALS_DIR, read_status
+from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status
 from harness.tasks import TASKS
 from reports import stats
-from reports.load import FINISHED, SweepResults, load_sweep, ordered
+from reports.load import FINISHED, PRETRAINED, Q_MEAN, RETURN, SweepResults, load_sweep, ordered
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
@@ -61,11 +61,6 @@ reference README's figures do; ours end at 30k"""
 GRID = 2000
 REFERENCE_FILE = "reference/authors_code_hopper_v5_expert.csv"
 AUTHORS_RUNS = "authors_runs"
-RETURN = "eval/return_mean"
-PRETRAINED = "pretrain/eval_return"
-"""the return of the policy an offline phase produced, before online training (runs since it was logged)"""
-Q_MEAN = "losses/q_mean"
-"""the critics' mean Q on their training batches, averaged over the updates since the last evaluation"""
 DEFAULT_GAMMA = 0.99
 """the discount of every method here, for a trial whose config does not record one"""
 OPTIONAL_COLUMNS = {"pretrained": PRETRAINED, "insertions": "buffer/insertions", "size_e": "buffer/size_e"}
@@ -442,14 +437,6 @@ def paper_orderings(scores: pd.DataFrame) -> list[Ordering]:
             for a, b in PAPER_PAIRS]
 
 
-def logged_diagnostics(run_dir: Path) -> tuple[float, float]:
-    """What a run logged besides its evaluations: ``PRETRAINED`` (every row repeats it; nan when the
-    run has no offline phase) and the largest ``Q_MEAN`` of its online phase (nan when not logged)."""
-    metrics = pd.read_csv(run_dir / METRICS_FILE)
-    pretrained = float(metrics[PRETRAINED].iloc[0]) if PRETRAINED in metrics else np.nan
-    return pretrained, float(metrics[Q_MEAN].max()) if Q_MEAN in metrics else np.nan
-
-
 def discounted_value(per_episode: float, gamma: float, horizon: int = 1000) -> float:
     """The value of earning ``per_episode`` evenly over ``horizon`` steps, discounted without end: the
     scale a critic's Q should keep to (far above it, the critics overestimate)."""
@@ -513,8 +500,7 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
         mean_curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
         cells += [format_steps(surpass_step(mean_curve["x"].to_numpy(), mean_curve["mean"].to_numpy(), t))
                   for t in THRESHOLDS]
-        logged = [logged_diagnostics(mine.path / TRIALS_DIR / t) for t in ids]
-        pretrained, peak_q = (" / ".join(fmt(v) for v in column) for column in zip(*logged))
+        pretrained, peak_q = (" / ".join(fmt(v) for v in runs[c]) for c in ("pretrained_return", "largest_q_mean"))
         lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
     scores = stats.run_scores(mine)
     lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "

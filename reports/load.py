@@ -47,6 +47,10 @@ BAD = "bad"
 """a trial whose metrics hold a malformed row or a non-finite return: listed, left out"""
 
 RETURN = "eval/return_mean"
+PRETRAINED = "pretrain/eval_return"
+"""the return of the policy an offline phase produced, before online training (every row repeats it)"""
+Q_MEAN = "losses/q_mean"
+"""the critics' mean Q on their training batches, averaged over the updates since the last evaluation"""
 
 
 @dataclass
@@ -57,7 +61,9 @@ class SweepResults:
     """``sweep.json`` (empty when the file is missing)"""
     trials: pd.DataFrame
     """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
-    step, steps, eval_every, eval_episodes, evaluations, wall_time, error, overrides, params"""
+    step, steps, eval_every, eval_episodes, evaluations, wall_time, pretrained_return (nan without an
+    offline phase), largest_q_mean (the largest logged ``Q_MEAN``; nan when not logged), error,
+    overrides, params"""
     evals: pd.DataFrame
     """one row per evaluation: trial_id, method, label, algo, variant, task, demos, seed,
     step (as logged), x (aligned grid step), return, return_std"""
@@ -216,6 +222,12 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
         row["error"] = "; ".join(errors)
         if row["status"] in (UNFINISHED, NOT_STARTED) and any("unreadable" in e for e in errors):
             row["status"] = "unreadable"
+    row["evaluations"] = len(metrics)
+    row["wall_time"] = float(metrics["charts/wall_time"].iloc[-1]) if "charts/wall_time" in metrics else math.nan
+    row["pretrained_return"] = float(metrics[PRETRAINED].iloc[0]) if PRETRAINED in metrics else math.nan
+    row["largest_q_mean"] = float(metrics[Q_MEAN].max()) if Q_MEAN in metrics else math.nan
+    if row["step"] is None and not metrics.empty:
+        row["step"] = int(metrics["step"].iloc[-1])
     return row, metrics
 
 
@@ -250,12 +262,7 @@ def load_sweep(path: str | Path) -> SweepResults:
         row, metrics = read_trial(trial_dir, listed.get(trial_dir.name, {}))
         rows.append(row)
         if not metrics.empty:
-            metrics = metrics.assign(trial_id=row["trial_id"])
-            evals.append(metrics)
-        row["evaluations"] = len(metrics)
-        row["wall_time"] = float(metrics["charts/wall_time"].iloc[-1]) if "charts/wall_time" in metrics else math.nan
-        if row["step"] is None and not metrics.empty:
-            row["step"] = int(metrics["step"].iloc[-1])
+            evals.append(metrics.assign(trial_id=row["trial_id"]))
     found = {r["trial_id"] for r in rows}
     for trial_id, entry in listed.items():
         if trial_id not in found:
@@ -274,7 +281,8 @@ def load_sweep(path: str | Path) -> SweepResults:
 
 def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "eval_every",
-               "eval_episodes", "evaluations", "wall_time", "error", "overrides", "params"]
+               "eval_episodes", "evaluations", "wall_time", "pretrained_return", "largest_q_mean", "error", "overrides",
+               "params"]
     trials = pd.DataFrame([{k: r.get(k) for k in columns} for r in rows], columns=columns)
     trials["variant"] = trials["variant"].fillna(DEFAULT_VARIANT).astype(str)
     trials["algo"] = trials["algo"].fillna("?").astype(str)
@@ -284,7 +292,8 @@ def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     trials["params"] = [p if isinstance(p, dict) else {} for p in trials["params"]]
     for column in ("seed", "step", "steps", "eval_every", "eval_episodes", "evaluations"):
         trials[column] = pd.to_numeric(trials[column], errors="coerce").astype("Int64")
-    trials["wall_time"] = pd.to_numeric(trials["wall_time"], errors="coerce")
+    for column in ("wall_time", "pretrained_return", "largest_q_mean"):
+        trials[column] = pd.to_numeric(trials[column], errors="coerce")
     trials["method"] = [method_key(a, v) for a, v in zip(trials["algo"], trials["variant"])]
     trials["label"] = [method_label(a, v) for a, v in zip(trials["algo"], trials["variant"])]
     unknown = sorted(set(trials["task"]) - set(TASKS) - {"?"})

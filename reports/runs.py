@@ -74,10 +74,6 @@ def load_runs(paths: list[str | Path]) -> SweepResults:
     for tid, path in zip(ids, paths):
         row, metrics = read_trial(path, {"variant": variant[tid]})
         row["trial_id"] = tid
-        row["evaluations"] = len(metrics)
-        row["wall_time"] = float(metrics["charts/wall_time"].iloc[-1]) if "charts/wall_time" in metrics else None
-        if row["step"] is None and not metrics.empty:
-            row["step"] = int(metrics["step"].iloc[-1])
         rows.append(row)
         if not metrics.empty:
             evals.append(metrics.assign(trial_id=tid))

@@ -274,6 +274,24 @@ def test_report_of_a_real_tiny_sweep(sweep_dir, tmp_path):
     assert set(profiles["method"]) == set(aggregate["method"]) and profiles["share"].between(0, 1).all()
 
 
+def test_trials_carry_what_each_run_logged_besides_its_evaluations():
+    # the committed fidelity sweep: REDQ-BC and REDQ-LfD pre-train, A-SILfD and REDQ do not
+    results = load_sweep(REPO / "evidence" / "fidelity")
+    pretrained = {}
+    for row in results.trials[results.trials["status"] == "finished"].itertuples():
+        with open(REPO / "evidence" / "fidelity" / "trials" / row.trial_id / "metrics.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        assert row.largest_q_mean == pytest.approx(max(float(r["losses/q_mean"]) for r in rows)), row.trial_id
+        logged = rows[0].get("pretrain/eval_return")
+        pretrained[row.algo] = pretrained.get(row.algo, set()) | {logged is not None}
+        if logged is None:
+            assert pd.isna(row.pretrained_return), row.trial_id
+        else:
+            assert all(r["pretrain/eval_return"] == logged for r in rows)  # every row repeats it
+            assert row.pretrained_return == pytest.approx(float(logged)), row.trial_id
+    assert pretrained == {"asilfd": {False}, "redq": {False}, "redq_bc": {True}, "redq_lfd": {True}}
+
+
 def test_partial_sweep_renders_what_exists_and_marks_the_rest(sweep_dir, tmp_path):
     from reports.pdf import build_report
 
