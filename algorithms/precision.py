@@ -38,14 +38,28 @@ def cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
     return set()
 
 
+def native_bf16(flags: set[str] | None = None) -> bool:
+    """Whether this CPU multiplies bfloat16 natively (``flags``: this machine's when None)."""
+    return not set(NATIVE_BF16_FLAGS).isdisjoint(cpu_flags() if flags is None else flags)
+
+
 def resolve_precision(precision: str, device_type: str, flags: set[str] | None = None) -> str:
     """``auto`` → bf16 on a CPU with native bfloat16 matmuls, else fp32; fp32 / bf16 unchanged."""
     if precision not in PRECISION_CHOICES:
         raise ValueError(f"precision {precision!r} is not one of {PRECISION_CHOICES}")
     if precision != "auto":
         return precision
-    native = not set(NATIVE_BF16_FLAGS).isdisjoint(cpu_flags() if flags is None else flags)
-    return "bf16" if device_type == "cpu" and native else "fp32"
+    return "bf16" if device_type == "cpu" and native_bf16(flags) else "fp32"
+
+
+def emulated_bf16_warning(precision: str, device_type: str, flags: set[str] | None = None) -> str | None:
+    """Why bf16 updates on this CPU are a mistake, or None where they are not: without AVX512-BF16
+    or AMX-BF16, torch emulates bfloat16 matrix products, many times slower than float32 ones (AMD
+    EPYC Zen 3, AVX2 only: 18x on the A-SILfD step, 56x on a 512x512 product; BENCHMARKS.md)."""
+    if precision != "bf16" or device_type != "cpu" or native_bf16(flags):
+        return None
+    return ("bf16 updates on a CPU without AVX512-BF16 or AMX-BF16: torch emulates its bfloat16 matrix products, "
+            "many times slower than float32 (BENCHMARKS.md); use --precision fp32, or auto")
 
 
 def update_precision(device: torch.device, precision: str) -> torch.autocast:

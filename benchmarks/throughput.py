@@ -1,7 +1,7 @@
 """Throughput of the training step, against the machine's compute floor.
 
     python benchmarks/throughput.py [--threads 2] [--steps 600] [--repeats 3] [--algos all]
-                                    [--precisions fp32,bf16]
+                                    [--precisions fp32,bf16] [--matmul-size 2048]
 
 Prints, from one run:
 
@@ -52,8 +52,8 @@ def median_rate(fn, count: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def matmul_gflops(repeats: int, device: torch.device, dtype: torch.dtype = torch.float32) -> float:
-    a = torch.randn(2048, 2048, dtype=dtype, device=device)
+def matmul_gflops(repeats: int, device: torch.device, dtype: torch.dtype = torch.float32, size: int = 2048) -> float:
+    a = torch.randn(size, size, dtype=dtype, device=device)
     a @ a
 
     def product() -> None:
@@ -62,7 +62,7 @@ def matmul_gflops(repeats: int, device: torch.device, dtype: torch.dtype = torch
             torch.cuda.synchronize()
 
     rate = median_rate(product, 10, repeats)
-    return rate * 2 * 2048**3 / 1e9
+    return rate * 2 * size**3 / 1e9
 
 
 class LoopEnsemble(nn.Module):
@@ -131,6 +131,8 @@ def main() -> None:
     parser.add_argument("--no-ensemble", action="store_true", help="skip the ensemble-vs-loop table")
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per repeat")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--matmul-size", type=int, default=2048,
+                        help="side of the square product that measures the floor (smaller where bf16 is emulated)")
     parser.add_argument("--algos", default="all", help="comma-separated, or 'all'")
     parser.add_argument("--precisions", default="fp32", help=f"comma-separated, of {', '.join(PRECISIONS)}")
     parser.add_argument("--host-replay", action="store_true",
@@ -145,12 +147,12 @@ def main() -> None:
 
     precisions = args.precisions.split(",")
     device = torch.device(args.device)
-    floors = {"fp32": matmul_gflops(args.repeats, device)}
+    floors = {"fp32": matmul_gflops(args.repeats, device, size=args.matmul_size)}
     if "bf16" in precisions:
-        floors["bf16"] = matmul_gflops(args.repeats, device, torch.bfloat16)
+        floors["bf16"] = matmul_gflops(args.repeats, device, torch.bfloat16, args.matmul_size)
     print(f"torch {torch.__version__}, {device}, {args.threads} threads, median of {args.repeats}")
     for precision, rate in floors.items():
-        print(f"{precision} 2048² matmul: {rate:.0f} GFLOP/s")
+        print(f"{precision} {args.matmul_size}² matmul: {rate:.1f} GFLOP/s")
     print()
 
     if not args.no_ensemble:

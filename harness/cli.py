@@ -15,7 +15,7 @@ from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
-from algorithms.precision import PRECISION_CHOICES
+from algorithms.precision import PRECISION_CHOICES, emulated_bf16_warning
 from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
 from harness.errors import HarnessError
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
@@ -118,6 +118,9 @@ def main_run(args: argparse.Namespace) -> int:
             return 0
         trainer = Trainer.create(run, overrides, out, progress=not args.no_progress)
     print(f"run directory: {trainer.run_dir} (updates in {trainer.run.precision})", file=sys.stderr)
+    slow = emulated_bf16_warning(trainer.run.precision, trainer.device.type)
+    if slow:
+        print(f"warning: {slow}", file=sys.stderr)
     tracker = None
     if args.track:
         from harness.run_tracking import start_tracking

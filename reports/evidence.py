@@ -45,6 +45,7 @@ import pandas as pd
 import yaml
 from scipy.stats import mannwhitneyu
 
+from harness.config import recorded_run_keys
 from harness.errors import HarnessError
 from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status
 from harness.tasks import TASKS
@@ -77,7 +78,7 @@ def read_run(run_dir: Path) -> pd.DataFrame:
     return pd.DataFrame({
         "run": run_dir.name, "source": "ours", "algo": run["algo"], "task": run["task"],
         "method": run_dir.name.split(f"_{run['task']}_")[0],
-        "demos": run["demos"], "seed": int(run["seed"]), "precision": run.get("precision", "fp32"),
+        "demos": run["demos"], "seed": int(run["seed"]), "precision": recorded_run_keys(run)["precision"],
         "hidden": hidden, "budget": int(run["steps"]), "compiled": bool(run.get("compile", False)),
         "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
         **{name: metrics[column].astype(float) if column in metrics else np.nan
@@ -443,6 +444,20 @@ def discounted_value(per_episode: float, gamma: float, horizon: int = 1000) -> f
     return per_episode / horizon / (1 - gamma)
 
 
+def precision_note(results: SweepResults) -> list[str]:
+    """The precision the finished trials' updates ran in, naming the trials that differ from most."""
+    done = results.trials[results.trials["status"] == FINISHED]
+    by_precision = done.groupby("precision")["trial_id"].apply(sorted)
+    if by_precision.empty:
+        return []
+    if len(by_precision) == 1:
+        return [f"Every finished trial's updates ran in {by_precision.index[0]}.", ""]
+    common = max(by_precision.index, key=lambda p: len(by_precision[p]))
+    others = "; ".join(f"{p} in {', '.join(f'`{t}`' for t in ids)}" for p, ids in by_precision.items() if p != common)
+    return [f"Updates in {common} in {len(by_precision[common])} of the {len(done)} finished trials, {others} "
+            "(why: `evidence/README.md`).", ""]
+
+
 def committed_report_block(results: SweepResults) -> list[str]:
     """The sweep's report as committed beside its trials (``harness report``'s default place), and
     whether it was drawn from exactly the trials finished there, so a stale figure says so."""
@@ -742,7 +757,7 @@ def render(root: Path) -> str:
     if fidelity is None:
         lines += ["No trial of the fidelity sweep has been committed yet.", ""]
     else:
-        lines += committed_report_block(fidelity)
+        lines += [*precision_note(fidelity), *committed_report_block(fidelity)]
         for task in ("Hopper-v5", "Walker2d-v5"):
             lines += fidelity_task_block(fidelity, task)
     lines += ["## The paper-text configuration of A-SILfD (`sweeps/fidelity_paper_text.yaml`)", "",

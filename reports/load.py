@@ -23,6 +23,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from harness.config import recorded_run_keys
 from harness.errors import HarnessError, suggest
 from harness.rundir import CONFIG_FILE, METRICS_FILE, STATUS_FILE, SWEEP_FILE, TRIAL_FILE, TRIALS_DIR, read_status
 from harness.tasks import PAPER_EVAL_EVERY, TASKS
@@ -61,7 +62,8 @@ class SweepResults:
     """``sweep.json`` (empty when the file is missing)"""
     trials: pd.DataFrame
     """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
-    step, steps, eval_every, eval_episodes, evaluations, wall_time, pretrained_return (nan without an
+    step, steps, precision (of the updates, from config.yaml), eval_every, eval_episodes,
+    evaluations, wall_time, pretrained_return (nan without an
     offline phase), largest_q_mean (the largest logged ``Q_MEAN``; nan when not logged), error,
     overrides, params"""
     evals: pd.DataFrame
@@ -181,6 +183,7 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
     for key in ("algo", "task", "demos", "seed", "steps"):
         if row.get(key) is None:
             row[key] = run.get(key)
+    row["precision"] = recorded_run_keys(run)["precision"] if run else None
     row["eval_every"] = run.get("eval_every")
     row["eval_episodes"] = run.get("eval_episodes")
     status: dict[str, Any] = {}
@@ -280,9 +283,9 @@ def load_sweep(path: str | Path) -> SweepResults:
 
 
 def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
-    columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "eval_every",
-               "eval_episodes", "evaluations", "wall_time", "pretrained_return", "largest_q_mean", "error", "overrides",
-               "params"]
+    columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "precision",
+               "eval_every", "eval_episodes", "evaluations", "wall_time", "pretrained_return", "largest_q_mean",
+               "error", "overrides", "params"]
     trials = pd.DataFrame([{k: r.get(k) for k in columns} for r in rows], columns=columns)
     trials["variant"] = trials["variant"].fillna(DEFAULT_VARIANT).astype(str)
     trials["algo"] = trials["algo"].fillna("?").astype(str)

@@ -94,11 +94,12 @@ def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd
 
 def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Hopper-v5", steps: int = 100_000,
                 finished: bool = True, hidden: tuple[int, ...] = (256, 256), pretrained: float | None = None,
-                q_mean: float | None = None) -> None:
+                q_mean: float | None = None, precision: str = "bf16") -> None:
     """A sweep trial directory whose evaluations sit at ``level`` from 2k to ``steps``."""
     trial = sweep / "trials" / f"{algo}-{task}-expert-s{seed}"
     trial.mkdir(parents=True)
-    run = {"algo": algo, "task": task, "demos": "expert", "seed": seed, "steps": steps, "eval_every": 2000}
+    run = {"algo": algo, "task": task, "demos": "expert", "seed": seed, "steps": steps, "eval_every": 2000,
+           "precision": precision}
     (trial / "config.yaml").write_text(yaml.safe_dump({"run": run, "params": {"hidden": list(hidden)}}))
     grid = list(range(2000, steps + 1, 2000))
     metrics = {"step": [x + 13 for x in grid], "eval/return_mean": [level] * len(grid)}
@@ -131,13 +132,16 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
         for k, seed in enumerate((10, 20, 30)):
             write_trial(tmp_path / "fidelity", algo, seed, level + 10 * k,
                         pretrained=1000.0 + seed if algo == "redq_bc" else None,
-                        q_mean=5000.0 * seed if algo == "redq_lfd" else None)
+                        q_mean=5000.0 * seed if algo == "redq_lfd" else None,
+                        precision="fp32" if (algo, seed) == ("redq_bc", 30) else "bf16")
     write_trial(tmp_path / "fidelity", "redq", 40, 99_999.0, finished=False)  # left out
     for seed in (10, 20):
         write_trial(tmp_path / "fidelity_paper_text", "asilfd", seed, 350.0, steps=60_000, hidden=(256,))
     text = evidence.render(tmp_path)
     block = text.split("## Fidelity sweep")[1]
     assert "99999" not in block and "### Walker2d-v5\n\nNo finished trial yet." in block
+    assert ("Updates in bf16 in 11 of the 12 finished trials, fp32 in `redq_bc-Hopper-v5-expert-s30` (why: "
+            "`evidence/README.md`).") in block
     # 3610 / 3500 = 1.031 at 50k and 100k, its IQM over 3600, 3610, 3620 is the middle one
     assert "| asilfd | 3 (10, 20, 30) | – / – / – | – / – / – | 1.031 [1.029, 1.034] | 1.031 [1.029, 1.034] |" in block
     assert "| redq_bc | 3 (10, 20, 30) | 1010 / 1020 / 1030 | – / – / – |" in block  # the policy BC produced

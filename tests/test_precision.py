@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -11,10 +12,11 @@ import torch
 from algorithms import precision
 from algorithms.asilfd import ASILfD
 from algorithms.base import Batch
-from algorithms.precision import cpu_flags, resolve_precision, update_precision
+from algorithms.precision import cpu_flags, emulated_bf16_warning, resolve_precision, update_precision
 from harness.cli import main
 from harness.config import read_config_file
 from harness.registry import get_algo
+from harness.sweep.driver import SweepOptions, emulated_bf16_note, plan
 from harness.sweep.grid import expand, load_sweep
 from harness.tasks import get_task
 from harness.trainer import Trainer, read_run_config
@@ -171,6 +173,50 @@ def test_auto_precision_is_bf16_only_on_a_cpu_with_native_bf16(flags, device, re
         assert resolve_precision(explicit, device, flags) == explicit
     with pytest.raises(ValueError, match="precision 'fp16' is not one of"):
         resolve_precision("fp16", device, flags)
+
+
+@pytest.mark.parametrize("precision_, flags, device, warned", [
+    ("bf16", {"avx2"}, "cpu", True),  # Zen 3: emulated, its step 18x slower than fp32's (BENCHMARKS.md)
+    ("bf16", set(), "cpu", True),
+    ("bf16", {"avx512_bf16"}, "cpu", False),
+    ("bf16", {"amx_bf16"}, "cpu", False),
+    ("bf16", {"avx2"}, "cuda", False),  # a GPU's bfloat16 is its own
+    ("fp32", {"avx2"}, "cpu", False),
+])
+def test_bf16_on_a_cpu_that_emulates_it_is_warned_about(precision_, flags, device, warned):
+    warning = emulated_bf16_warning(precision_, device, flags)
+    assert (warning is not None) == warned
+    if warned:
+        assert "emulates" in warning and "--precision fp32" in warning
+
+
+@pytest.mark.parametrize("flags, warned", [({"avx2"}, True), ({"avx512_bf16"}, False)])
+def test_harness_run_warns_when_its_bf16_would_be_emulated(tmp_path, capsys, demos_dir, monkeypatch, flags, warned):
+    monkeypatch.setattr(precision, "cpu_flags", lambda: flags)
+    code = main(["run", "--precision", "bf16", "--demos-dir", str(demos_dir), "--steps", "20", "--eval-every", "20",
+                 "--eval-episodes", "1", "--set", "start_steps=10", "--out", str(tmp_path / "r"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert ("warning: bf16 updates on a CPU without AVX512-BF16" in err) == warned, err
+
+
+def test_a_sweeps_precision_can_be_overridden_and_a_started_trial_keeps_its_own(tmp_path, monkeypatch):
+    monkeypatch.setattr(precision, "cpu_flags", lambda: {"avx2"})
+    sweep = load_sweep(write_sweep(tmp_path / "tiny.yaml", precision="bf16"))
+    state, trials = plan(sweep, tmp_path / "tiny", SweepOptions())
+    assert {t.run.precision for t in trials} == {"bf16"} and state["precision_override"] is None
+    assert emulated_bf16_note(trials).startswith(f"{len(trials)} of {len(trials)} trials run bf16 updates on a CPU")
+    state, trials = plan(sweep, tmp_path / "tiny", SweepOptions(precision="fp32"))
+    assert {t.run.precision for t in trials} == {"fp32"} and state["precision_override"] == "fp32"
+    # a resume keeps the override for trials not yet started; one started earlier keeps its precision
+    started = trials[0].to_dict()
+    started["run"]["precision"] = "bf16"
+    state["trials"] = [started]
+    (tmp_path / "tiny").mkdir()
+    (tmp_path / "tiny" / "sweep.json").write_text(json.dumps(state))
+    _, resumed = plan(sweep, tmp_path / "tiny", SweepOptions(resume=True))
+    assert [t.run.precision for t in resumed] == ["bf16"] + ["fp32"] * (len(trials) - 1)
+    assert emulated_bf16_note(resumed).startswith(f"1 of {len(trials)} trials") and emulated_bf16_note(trials) is None
 
 
 def test_cpu_flags_reads_the_flags_line(tmp_path):

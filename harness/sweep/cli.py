@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 
+from algorithms.precision import PRECISION_CHOICES
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import expand, load_sweep, parse_only, select
 from harness.sweep.schema import available_sweeps
@@ -15,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--budget", help="smoke | short | paper, or one the sweep file defines "
                         "(default: the file's `budget`, else paper)")
     parser.add_argument("--steps", type=int, help="online steps per trial, instead of the budget's")
+    parser.add_argument("--precision", choices=PRECISION_CHOICES,
+                        help="precision of the trials' updates instead of the sweep file's (e.g. fp32 on a CPU "
+                             "without native bf16); a trial started earlier keeps its own")
     parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE,...",
                         help="run a subset: algo=, task=, demos=, seed=, variant=, trial= (a+b for either, "
                              "e.g. --only task=Hopper-v5,algo=asilfd+redq)")
@@ -53,7 +58,8 @@ def main(args: argparse.Namespace) -> int:
     from harness.sweep.driver import SweepOptions, run_sweep  # Ray and torch: only when a sweep runs
 
     options = SweepOptions(
-        budget=args.budget, steps=args.steps, only=parse_only(args.only), address=args.address,
+        budget=args.budget, steps=args.steps, precision=args.precision, only=parse_only(args.only),
+        address=args.address,
         max_concurrent=args.max_concurrent, storage=args.storage, resume=args.resume,
         demos_dir=args.demos_dir, fetch=not args.no_fetch, max_failures=args.max_failures,
         tracking=not args.no_tracking, refresh=args.refresh,
@@ -76,6 +82,8 @@ def main_estimate(args: argparse.Namespace) -> int:
     if not machines or min(machines) < 1:
         raise SweepError(f"--machines {args.machines!r} must be positive whole numbers, e.g. 1,4,16")
     sweep = load_sweep(args.name)
+    if args.precision:
+        sweep = replace(sweep, precision=args.precision)
     trials = select(expand(sweep, args.budget or sweep.budget, args.steps, args.demos_dir), parse_only(args.only))
     if not trials:
         raise SweepError(f"--only selects no trial of sweep {sweep.name}")

@@ -37,6 +37,7 @@ from ray import tune
 from ray.tune.execution.placement_groups import resource_dict_to_pg_factory
 
 from algorithms.base import Demonstrations
+from algorithms.precision import emulated_bf16_warning
 from harness.demos import ensure_demos
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
@@ -61,6 +62,9 @@ class SweepOptions:
     """budget name (default: the stored one on --resume, else the sweep file's)"""
     steps: int | None = None
     """steps per trial instead of the budget's (on --resume: extends every trial)"""
+    precision: str | None = None
+    """precision of the updates instead of the sweep file's (kept on --resume; a trial started
+    earlier keeps its own)"""
     only: dict[str, set[str]] = field(default_factory=dict)
     """subset filter (``grid.parse_only``)"""
     address: str | None = None
@@ -153,6 +157,9 @@ def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, 
     demos_dir = options.demos_dir or state.get("demos_dir")
     demos_dir = str(Path(demos_dir).expanduser().resolve()) if demos_dir else None
     only = options.only or {k: set(v) for k, v in state.get("only", {}).items()}
+    precision = options.precision or state.get("precision_override")
+    if precision:
+        sweep = replace(sweep, precision=precision)
     trials = select(expand(sweep, budget_name, steps, demos_dir), only)
     if not trials:
         raise SweepError(f"--only selects no trial of sweep {sweep.name}")
@@ -170,10 +177,20 @@ def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, 
         steps_override=steps, budget_config={"eval_every": budget.eval_every, "eval_episodes": budget.eval_episodes,
                                              "checkpoint_every": budget.checkpoint_every, "scale": budget.scale,
                                              "cap": budget.cap},
-        demos_dir=demos_dir, only={k: sorted(v) for k, v in only.items()},
+        demos_dir=demos_dir, only={k: sorted(v) for k, v in only.items()}, precision_override=precision,
         resources={"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu},
     )
     return state, trials
+
+
+def emulated_bf16_note(trials: list[Trial]) -> str | None:
+    """A warning when trials would run bf16 updates on this machine's CPU, which emulates them (a
+    cluster's nodes may differ: the driver can only judge its own)."""
+    slow = [t for t in trials if emulated_bf16_warning(t.run.precision, t.run.device)]
+    if not slow:
+        return None
+    return (f"{len(slow)} of {len(trials)} trials run {emulated_bf16_warning('bf16', 'cpu')} (judged on this "
+            "machine; a trial started earlier keeps its precision)")
 
 
 def _write_state(sweep_dir: Path, state: dict[str, Any]) -> None:
@@ -241,6 +258,9 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     print(f"  results: {sweep_dir}", file=sys.stderr)
     if finished_before:
         print(f"  {len(finished_before)} trials finished earlier and are not rerun", file=sys.stderr)
+    slow = emulated_bf16_note(pending)
+    if slow:
+        print(f"  warning: {slow}", file=sys.stderr)
     state.setdefault("git_commit", git_commit())
     state["packages"] = package_versions()
     _merge_trials(state, trials, {**{t.trial_id: {"status": "pending", "error": None} for t in pending},
