@@ -59,8 +59,7 @@ def main(args: argparse.Namespace) -> int:
 
     options = SweepOptions(
         budget=args.budget, steps=args.steps, precision=args.precision, only=parse_only(args.only),
-        address=args.address,
-        max_concurrent=args.max_concurrent, storage=args.storage, resume=args.resume,
+        address=args.address, max_concurrent=args.max_concurrent, storage=args.storage, resume=args.resume,
         demos_dir=args.demos_dir, fetch=not args.no_fetch, max_failures=args.max_failures,
         tracking=not args.no_tracking, refresh=args.refresh,
     )
