@@ -257,6 +257,7 @@ def test_killed_driver_resumes_and_every_trial_completes_once(ray_session, tmp_p
     # A second resume has nothing left to do.
     again = run_sweep(str(sweep_file), SweepOptions(storage=str(storage), resume=True))
     assert sorted(again.finished) == sorted(trials)
+    assert json.loads((sweep_dir / "sweep.json").read_text())["status"] == "finished"  # not left "running"
     with pytest.raises(SweepError, match="already holds sweep resume: continue it with --resume"):
         run_sweep(str(sweep_file), SweepOptions(storage=str(storage)))
 

@@ -265,7 +265,9 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     state["packages"] = package_versions()
     _merge_trials(state, trials, {**{t.trial_id: {"status": "pending", "error": None} for t in pending},
                                   **{t.trial_id: {"status": "finished", "error": None} for t in finished_before}})
-    state["status"] = "running"
+    # nothing to launch: the stored trials (the selected ones and any others) say how the sweep stands
+    all_done = all(e.get("status") == "finished" for e in state["trials"])
+    state["status"] = "running" if pending else "finished" if all_done else "unfinished"
     _write_state(sweep_dir, state)
     if not pending:
         print(f"sweep {sweep.name}: all {len(trials)} trials are finished", file=sys.stderr)
