@@ -24,6 +24,8 @@ of the paper authors' own code (``evidence/reference/``), and writes:
   curves every 10k, and for each of the paper's orderings (A-SILfD > REDQ-LfD > REDQ-BC > REDQ)
   P(A > B) on the runs' average normalised return with its interval and a verdict; the
   paper-text variant (``evidence/fidelity_paper_text/``) against the default on the steps both ran;
+  fidelity trials rerun in another precision (``evidence/fidelity_precision/``, run directories)
+  under their trials: pre-trained return, largest mean Q, final and average normalised return;
 - the learning curves behind all of them (mean and 95% bootstrap interval across runs at each
   grid step).
 
@@ -52,6 +54,7 @@ from harness.tasks import TASKS
 from reports import stats
 from reports.load import FINISHED, PRETRAINED, Q_MEAN, RETURN, SweepResults, load_sweep, ordered
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
+from reports.runs import load_runs as load_run_dirs
 from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
@@ -62,6 +65,7 @@ reference README's figures do; ours end at 30k"""
 GRID = 2000
 REFERENCE_FILE = "reference/authors_code_hopper_v5_expert.csv"
 AUTHORS_RUNS = "authors_runs"
+PRECISION_RERUNS = "fidelity_precision"
 DEFAULT_GAMMA = 0.99
 """the discount of every method here, for a trial whose config does not record one"""
 OPTIONAL_COLUMNS = {"pretrained": PRETRAINED, "insertions": "buffer/insertions", "size_e": "buffer/size_e"}
@@ -458,6 +462,37 @@ def precision_note(results: SweepResults) -> list[str]:
             "(why: `evidence/README.md`).", ""]
 
 
+def precision_rerun_block(fidelity: SweepResults, folder: Path) -> list[str]:
+    """Fidelity trials rerun from their own ``config.yaml`` in another precision (same seed), each
+    beside its trial: what the precision did to the critics and to the return."""
+    run_dirs = sorted(c.parent for c in folder.rglob(CONFIG_FILE)) if folder.is_dir() else []
+    try:
+        reruns = load_run_dirs(run_dirs) if run_dirs else None
+    except HarnessError:
+        return []  # committed but no evaluation yet
+    if reruns is None or not (reruns.trials["status"] == FINISHED).any():
+        return []
+    clash = sorted(set(reruns.trials["trial_id"]) & set(fidelity.trials["trial_id"]))
+    if clash:
+        raise ValueError(f"{folder}: rerun {clash[0]!r} has its trial's name; name it by its precision")
+    scores = pd.concat([stats.run_scores(fidelity), stats.run_scores(reruns)]).set_index("trial_id")
+    trials = pd.concat([fidelity.trials, reruns.trials]).set_index("trial_id")
+    lines = ["### Fidelity trials rerun in another precision", "",
+             f"The trial's own `config.yaml` with another `--precision`, same seed (`{folder.as_posix()}/`), "
+             "under its trial; normalised return as above, \"average\" over all its evaluations (the AUC).", "",
+             "| run | precision | after pre-training | largest mean Q | normalised return at the end | average |",
+             "|---|---|---|---|---|---|"]
+    for rerun in reruns.trials[reruns.trials["status"] == FINISHED].itertuples():
+        same = fidelity.trials[(fidelity.trials["algo"] == rerun.algo) & (fidelity.trials["task"] == rerun.task)
+                               & (fidelity.trials["seed"] == rerun.seed)
+                               & (fidelity.trials["variant"] == rerun.variant)]
+        for trial_id in [*same["trial_id"], rerun.trial_id]:
+            row, score = trials.loc[trial_id], scores.loc[trial_id]
+            lines.append(f"| `{trial_id}` | {row['precision']} | {fmt(row['pretrained_return'])} | "
+                         f"{fmt(row['largest_q_mean'])} | {score['final']:.3f} | {score['average']:.3f} |")
+    return [*lines, ""]
+
+
 def committed_report_block(results: SweepResults) -> list[str]:
     """The sweep's report as committed beside its trials (``harness report``'s default place), and
     whether it was drawn from exactly the trials finished there, so a stale figure says so."""
@@ -760,6 +795,7 @@ def render(root: Path) -> str:
         lines += [*precision_note(fidelity), *committed_report_block(fidelity)]
         for task in ("Hopper-v5", "Walker2d-v5"):
             lines += fidelity_task_block(fidelity, task)
+        lines += precision_rerun_block(fidelity, root / PRECISION_RERUNS)
     lines += ["## The paper-text configuration of A-SILfD (`sweeps/fidelity_paper_text.yaml`)", "",
               *paper_text_block(fidelity, paper_text)]
     return "\n".join(lines) + "\n"

@@ -94,9 +94,9 @@ def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd
 
 def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Hopper-v5", steps: int = 100_000,
                 finished: bool = True, hidden: tuple[int, ...] = (256, 256), pretrained: float | None = None,
-                q_mean: float | None = None, precision: str = "bf16") -> None:
+                q_mean: float | None = None, precision: str = "bf16", name: str | None = None) -> None:
     """A sweep trial directory whose evaluations sit at ``level`` from 2k to ``steps``."""
-    trial = sweep / "trials" / f"{algo}-{task}-expert-s{seed}"
+    trial = sweep / "trials" / (name or f"{algo}-{task}-expert-s{seed}")
     trial.mkdir(parents=True)
     run = {"algo": algo, "task": task, "demos": "expert", "seed": seed, "steps": steps, "eval_every": 2000,
            "precision": precision}
@@ -164,6 +164,26 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     paper = text.split("## The paper-text configuration")[1]
     assert "| 0k–20k | 3600 / 3610 / 3620 (3610) | 350 / 350 (350) |" in paper
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
+
+
+def test_a_fidelity_trial_rerun_in_another_precision_sits_under_its_trial(tmp_path):
+    copy_reference(tmp_path)
+    walker = {"task": "Walker2d-v5", "pretrained": -15.0}
+    for seed in (10, 20, 30):
+        write_trial(tmp_path / "fidelity", "redq_lfd", seed, 340.0, q_mean=10_000.0, **walker)
+    write_trial(tmp_path / "fidelity_precision", "redq_lfd", 20, 1700.0, q_mean=2000.0, precision="fp32",
+                name="redq_lfd-Walker2d-v5-expert-s20-fp32", **walker)
+    write_trial(tmp_path / "fidelity_precision", "redq_lfd", 30, 9.0, finished=False, precision="fp32",
+                name="redq_lfd-Walker2d-v5-expert-s30-fp32", **walker)  # unfinished: left out
+    block = evidence.render(tmp_path).split("### Fidelity trials rerun in another precision")[1].split("\n## ")[0]
+    rows = [line for line in block.splitlines() if line.startswith("| `")]
+    # 340 / 3400 = 0.100, 1700 / 3400 = 0.500, at the end and on average
+    assert rows == ["| `redq_lfd-Walker2d-v5-expert-s20` | bf16 | -15 | 10000 | 0.100 | 0.100 |",
+                    "| `redq_lfd-Walker2d-v5-expert-s20-fp32` | fp32 | -15 | 2000 | 0.500 | 0.500 |"]
+    assert "(`" + (tmp_path / "fidelity_precision").as_posix() + "/`)" in block
+    write_trial(tmp_path / "fidelity_precision", "redq_lfd", 10, 9.0, precision="fp32", **walker)  # the trial's name
+    with pytest.raises(ValueError, match="rerun 'redq_lfd-Walker2d-v5-expert-s10' has its trial's name"):
+        evidence.render(tmp_path)
 
 
 def test_the_committed_report_is_linked_and_called_out_of_date_when_a_trial_finished_after_it(tmp_path):
