@@ -63,9 +63,8 @@ class SweepResults:
     trials: pd.DataFrame
     """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
     step, steps, precision (of the updates, from config.yaml), eval_every, eval_episodes,
-    evaluations, wall_time, pretrained_return (nan without an
-    offline phase), largest_q_mean (the largest logged ``Q_MEAN``; nan when not logged), error,
-    overrides, params"""
+    evaluations, wall_time, pretrained_return (nan without an offline phase), largest_q_mean (the
+    largest logged ``Q_MEAN``; nan when not logged), error, overrides, params"""
     evals: pd.DataFrame
     """one row per evaluation: trial_id, method, label, algo, variant, task, demos, seed,
     step (as logged), x (aligned grid step), return, return_std"""

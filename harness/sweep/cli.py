@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import replace
 
 from algorithms.precision import PRECISION_CHOICES
 from harness.sweep.errors import SweepError
@@ -81,9 +80,8 @@ def main_estimate(args: argparse.Namespace) -> int:
     if not machines or min(machines) < 1:
         raise SweepError(f"--machines {args.machines!r} must be positive whole numbers, e.g. 1,4,16")
     sweep = load_sweep(args.name)
-    if args.precision:
-        sweep = replace(sweep, precision=args.precision)
-    trials = select(expand(sweep, args.budget or sweep.budget, args.steps, args.demos_dir), parse_only(args.only))
+    trials = select(expand(sweep, args.budget or sweep.budget, args.steps, args.demos_dir, args.precision),
+                    parse_only(args.only))
     if not trials:
         raise SweepError(f"--only selects no trial of sweep {sweep.name}")
     estimate(trials, sweep.resources.cpu, machines)

@@ -158,9 +158,7 @@ def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, 
     demos_dir = str(Path(demos_dir).expanduser().resolve()) if demos_dir else None
     only = options.only or {k: set(v) for k, v in state.get("only", {}).items()}
     precision = options.precision or state.get("precision_override")
-    if precision:
-        sweep = replace(sweep, precision=precision)
-    trials = select(expand(sweep, budget_name, steps, demos_dir), only)
+    trials = select(expand(sweep, budget_name, steps, demos_dir, precision), only)
     if not trials:
         raise SweepError(f"--only selects no trial of sweep {sweep.name}")
     stored = {t["trial_id"]: t for t in state.get("trials", [])}
@@ -186,11 +184,20 @@ def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, 
 def emulated_bf16_note(trials: list[Trial]) -> str | None:
     """A warning when trials would run bf16 updates on this machine's CPU, which emulates them (a
     cluster's nodes may differ: the driver can only judge its own)."""
-    slow = [t for t in trials if emulated_bf16_warning(t.run.precision, t.run.device)]
-    if not slow:
+    warning = emulated_bf16_warning("bf16", "cpu")  # this CPU's flags, read once
+    slow = [t for t in trials if (t.run.precision, t.run.device) == ("bf16", "cpu")]
+    if warning is None or not slow:
         return None
-    return (f"{len(slow)} of {len(trials)} trials run {emulated_bf16_warning('bf16', 'cpu')} (judged on this "
-            "machine; a trial started earlier keeps its precision)")
+    return (f"{len(slow)} of {len(trials)} trials run {warning} (judged on this machine; a trial started earlier "
+            "keeps its precision)")
+
+
+def sweep_status(state: dict[str, Any], failed: bool) -> str:
+    """How the whole sweep stands after a launch: every stored trial (selected or not) finished,
+    else failed when a trial of this launch failed, else unfinished."""
+    if all(e.get("status") == "finished" for e in state["trials"]):
+        return "finished"
+    return "failed" if failed else "unfinished"
 
 
 def _write_state(sweep_dir: Path, state: dict[str, Any]) -> None:
@@ -265,9 +272,7 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     state["packages"] = package_versions()
     _merge_trials(state, trials, {**{t.trial_id: {"status": "pending", "error": None} for t in pending},
                                   **{t.trial_id: {"status": "finished", "error": None} for t in finished_before}})
-    # nothing to launch: the stored trials (the selected ones and any others) say how the sweep stands
-    all_done = all(e.get("status") == "finished" for e in state["trials"])
-    state["status"] = "running" if pending else "finished" if all_done else "unfinished"
+    state["status"] = "running" if pending else sweep_status(state, failed=False)
     _write_state(sweep_dir, state)
     if not pending:
         print(f"sweep {sweep.name}: all {len(trials)} trials are finished", file=sys.stderr)
@@ -316,11 +321,10 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     launch.update(finished=len(finished) - len(finished_before), failed=len(failed), unfinished=len(unfinished))
     state.setdefault("launches", []).append(launch)
     state["wall_time"] = round(sum(x["wall_time"] for x in state["launches"]), 1)
-    all_done = all(e.get("status") == "finished" for e in state["trials"])
-    state["status"] = "finished" if all_done else "failed" if failed else "unfinished"
+    state["status"] = sweep_status(state, bool(failed))
     _write_state(sweep_dir, state)
     if tracking is not None:
-        end_sweep_run(tracking, "FINISHED" if all_done else "FAILED" if failed else "KILLED")
+        end_sweep_run(tracking, {"finished": "FINISHED", "failed": "FAILED"}.get(state["status"], "KILLED"))
 
     print(f"sweep {sweep.name}: {len(finished)}/{len(trials)} finished, {len(failed)} failed, "
           f"{len(unfinished)} unfinished ({launch['wall_time']:.0f} s)", file=sys.stderr)

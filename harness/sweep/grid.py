@@ -84,8 +84,10 @@ def trial_id(algo: str, task: str, demos: str, variant: str, seed: int) -> str:
     return safe_id(parts)
 
 
-def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: str | None = None) -> list[Trial]:
-    """Every trial of the grid, each config resolved and checked (errors name the sweep file)."""
+def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: str | None = None,
+           precision: str | None = None) -> list[Trial]:
+    """Every trial of the grid, each config resolved and checked (errors name the sweep file);
+    ``steps`` and ``precision`` replace the budget's and the file's where given."""
     budget = effective_budget(sweep, budget_name, steps)
     size = sum(len(sweep.tasks) * (len(sweep.demos) if get_algo(a).cls.uses_demos else 1) * len(sweep.seeds)
                * max(1, sum(v.algorithms is None or a in v.algorithms for v in sweep.variants))
@@ -128,7 +130,7 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
                 algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
                 eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,
                 checkpoint_every=budget.checkpoint_every, threads=sweep.resources.cpu,
-                device=device, precision=resolve_precision(sweep.precision, device), compile=sweep.compile,
+                device=device, precision=resolve_precision(precision or sweep.precision, device), compile=sweep.compile,
             )
             trials.append(Trial(tid, algo, task, demos, seed, variant.name, _plain(overrides), run))
     unused = [p for p in (*budget.scale, *budget.cap) if p not in used_patterns]
