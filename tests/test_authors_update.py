@@ -1,10 +1,18 @@
-"""A-SILfD against the authors' code (issue 15, item 5): the same update, and the right data.
+"""A-SILfD against the authors' code: the same update, and the right data.
 
 ``evidence/authors_update/fixture.json`` holds what the authors' ``REDQTD3.learn`` computed from
 the weights, batches and random draws of ``compare.build_inputs()`` (their code is not in this
 repository; ``compare.py --authors PATH`` reruns it). Our update must reproduce those numbers
-to float32 rounding: a different λ (1.0 for 0.9) moves the actor's outputs by 4e-3, a thousand
-times the tolerance.
+to within float32 rounding.
+
+The fixture was computed on another CPU, whose matrix kernels sum in another order, so "float32
+rounding" has to be the rounding of this computation, not a constant that passed on one CPU. The
+update amplifies it: moving every initial weight by one unit in the last place moves the actor's
+outputs by up to ~80 float32 epsilons after its two Adam steps (discrete events such as a ReLU
+or the ensemble's min changing side), the critics' and the losses by a few. So the tolerance of each output is
+measured from the computation itself: the largest change that one-ulp perturbations of the
+inputs cause, times a margin, and never below a few epsilons of the output's magnitude. A
+different λ (1.0 for 0.9) moves the actor's outputs by 4e-3, far above that tolerance (checked).
 """
 
 from __future__ import annotations
@@ -12,6 +20,7 @@ from __future__ import annotations
 import importlib.util
 import json
 from pathlib import Path
+from unittest import mock
 
 import gymnasium as gym
 import numpy as np
@@ -30,13 +39,55 @@ def load_compare():
     return module
 
 
+FLOAT32_EPS = float(np.finfo(np.float32).eps)
+OUTPUTS = ("critic_losses", "actor", "actor_target", "critics", "critics_target")
+
+
+def rounding_tolerances(compare, inputs: dict, perturbations: int = 8, margin: float = 4.0) -> dict[str, float]:
+    """Per output: how far float32 rounding alone can move it in this computation.
+
+    Each perturbation multiplies every initial weight by (1 ± ε32), signs drawn from a seeded
+    generator, reruns our update and records the largest change of each output. Another CPU's
+    summation order is a perturbation of the same size, made inside the matrix products.
+    """
+    rng = np.random.default_rng(0)
+    reference = compare.run_ours(inputs)
+    spread = dict.fromkeys(OUTPUTS, 0.0)
+    for _ in range(perturbations):
+        perturbed = {**inputs}
+        for group in ("actor", "critics"):
+            perturbed[group] = {name: (w * (1 + FLOAT32_EPS * rng.choice([-1.0, 1.0], w.shape))).astype(np.float32)
+                                for name, w in inputs[group].items()}
+        outputs = compare.run_ours(perturbed)
+        for key in OUTPUTS:
+            change = np.abs(np.asarray(outputs[key]) - np.asarray(reference[key])).max()
+            spread[key] = max(spread[key], float(change))
+    return {key: max(margin * spread[key], 8 * FLOAT32_EPS * float(np.abs(reference[key]).max()))
+            for key in OUTPUTS}
+
+
 def test_our_update_reproduces_the_authors_numbers():
     compare = load_compare()
     theirs = json.loads(compare.FIXTURE.read_text())
-    ours = compare.run_ours(compare.build_inputs())
-    np.testing.assert_allclose(ours["critic_losses"], theirs["critic_losses"], rtol=1e-6)
-    for key in ("actor", "actor_target", "critics", "critics_target"):
-        np.testing.assert_allclose(ours[key], theirs[key], rtol=0, atol=2e-6, err_msg=key)
+    inputs = compare.build_inputs()
+    ours = compare.run_ours(inputs)
+    tolerances = rounding_tolerances(compare, inputs)
+    # The check keeps its power: a tolerance near the effect of a wrong λ (4e-3) would hide it.
+    assert max(tolerances.values()) < 1e-4, tolerances
+    for key in OUTPUTS:
+        np.testing.assert_allclose(ours[key], theirs[key], rtol=0, atol=tolerances[key],
+                                   err_msg=f"{key} (tolerance {tolerances[key]:.2e} from float32 rounding)")
+
+
+def test_the_comparison_sees_a_wrong_lambda():
+    compare = load_compare()
+    theirs = json.loads(compare.FIXTURE.read_text())
+    inputs = compare.build_inputs()
+    tolerances = rounding_tolerances(compare, inputs, perturbations=2)
+    with mock.patch.object(compare, "LAMBDA", 1.0), mock.patch("algorithms.asilfd.ASILfD.lam", 1.0):
+        wrong = compare.run_ours(inputs)
+    change = np.abs(np.asarray(wrong["actor"]) - np.asarray(theirs["actor"])).max()
+    assert change > 10 * tolerances["actor"], (change, tolerances["actor"])
 
 
 class RecordSteps(gym.Wrapper):
