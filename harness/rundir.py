@@ -7,6 +7,8 @@ A run directory holds
     metrics.csv     one row per evaluation (columns: see ``Trainer.evaluate``)
     checkpoint.pt   the latest checkpoint, written atomically
     actor.pt        the final policy weights
+    provenance.json the code version, CPU, libraries and precision of each stretch of training
+                    (``harness.provenance``)
     status.json     {"status": "running" | "finished" | "failed", "step": ...} (failed: with
                     "error", the one-line reason)
 
@@ -33,6 +35,7 @@ METRICS_FILE = "metrics.csv"
 CHECKPOINT_FILE = "checkpoint.pt"
 ACTOR_FILE = "actor.pt"
 STATUS_FILE = "status.json"
+PROVENANCE_FILE = "provenance.json"
 TRIAL_FILE = "trial.json"
 SWEEP_FILE = "sweep.json"
 TRIALS_DIR = "trials"

@@ -34,6 +34,7 @@ from harness.envs import make_env, run_episode
 from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
 from harness.locks import FALLBACK_FILE, DirectoryLock
+from harness.provenance import record_segment
 from harness.registry import get_algo
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
 from harness.tasks import get_task
@@ -214,6 +215,7 @@ class Trainer:
 
     def _train(self) -> dict[str, Any]:
         write_status(self.run_dir, "running", self.step)
+        record_segment(self.run_dir, self.step, self.run.precision, self.run.threads, str(self.device))
         if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
             self.pretrain()
         bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
