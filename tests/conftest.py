@@ -8,9 +8,14 @@ from pathlib import Path
 import pytest
 import torch
 
-# ../shared/demos beside the checkout (CI lays it out the same way); HARNESS_DEMOS_DIR wins.
-SHARED_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "demos"
-DEMOS_DIR = Path(os.environ.get("HARNESS_DEMOS_DIR", SHARED_DEMOS))
+from harness.demos.naming import DEMOS_DIR_ENV, FOLDERS, default_demos_dir
+from harness.demos.sources import select_sources
+
+DEMOS_DIR = default_demos_dir()
+"""The paper's demo files, where ``harness`` looks for them: ``pytest --demos-dir DIR``, else
+``$HARNESS_DEMOS_DIR``, else the user cache directory (``harness demos fetch`` fills it)."""
+PAPER_FILES = select_sources(qualities=tuple(FOLDERS))
+"""every upstream file the tests read: expert, imperfect and the authors' mixed sets"""
 
 # A small network and buffer warm-up so that a real training run takes seconds.
 TINY_PARAMS = {
@@ -28,15 +33,40 @@ def no_network_fetch(monkeypatch):
     monkeypatch.setenv("HARNESS_DEMOS_URL", "http://127.0.0.1:9")
 
 
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--demos-dir", help="directory of demo sets for the tests (default $HARNESS_DEMOS_DIR, else "
+                                         "the user cache, as harness)")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    global DEMOS_DIR
+    option = config.getoption("--demos-dir")
+    if option:  # through the environment, so the harness commands and Ray workers the tests start agree
+        os.environ[DEMOS_DIR_ENV] = str(Path(option).expanduser().resolve())
+    DEMOS_DIR = default_demos_dir()
+
+
+def require_demo_files(demos_dir: Path) -> Path:
+    """``demos_dir`` when it holds every paper file the tests read. Otherwise the test is skipped
+    with a reason that says how to provide them, so the rest of the suite still runs; under CI
+    (``$CI`` set; ``.ci/run`` also refuses to start without them) it fails instead, so that a skip
+    there cannot hide a failure."""
+    missing = [s for s in PAPER_FILES if not (demos_dir / s.folder / s.filename).is_file()]
+    if missing:
+        reason = (f"needs the paper's demo files: {len(missing)} of {len(PAPER_FILES)} missing in {demos_dir} (e.g. "
+                  f"{missing[0].folder}/{missing[0].filename}); fetch them with `harness demos fetch --demos-dir "
+                  f"{demos_dir} --quality expert --quality imperfect --quality authors_mix`, or name a folder that "
+                  f"holds them with `pytest --demos-dir DIR` or ${DEMOS_DIR_ENV}")
+        if os.environ.get("CI"):
+            pytest.fail(f"CI: {reason}", pytrace=False)
+        pytest.skip(reason)
+    return demos_dir
+
+
 @pytest.fixture(scope="session")
 def demos_dir() -> Path:
-    """The paper's demo files. Without them the tests that need them are skipped, saying how to
-    provide them, and the rest still run; CI (``.ci/run``) refuses to start without them, so a
-    skip there cannot hide a failure."""
-    if not (DEMOS_DIR / "opolo_expert").is_dir():
-        pytest.skip(f"needs the paper's demo files: set HARNESS_DEMOS_DIR to a folder holding them (not found at "
-                    f"{DEMOS_DIR}), or fetch them with `HARNESS_DEMOS_DIR=DIR harness demos fetch`")
-    return DEMOS_DIR
+    """The paper's demo files (``require_demo_files``)."""
+    return require_demo_files(DEMOS_DIR)
 
 
 @pytest.fixture

@@ -3,11 +3,18 @@ directory by MuJoCo, and one rule for where the demo files are."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+from types import SimpleNamespace
+
 import mujoco
 import numpy as np
+import pytest
 
+from harness.demos.naming import DEMOS_DIR_ENV, default_demos_dir
 from harness.envs import make_env
 from harness.tasks import get_task
+from tests import conftest
 
 
 def test_a_made_env_prints_no_settotalmass_warning_and_writes_no_mujoco_log(tmp_path, monkeypatch, capfd):
@@ -31,3 +38,50 @@ def test_other_mujoco_warnings_still_reach_stderr(tmp_path, monkeypatch, capfd):
     _, err = capfd.readouterr()
     assert "WARNING: Nan, Inf or huge value in QPOS" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def _configured_demos_dir(demos_dir_option: str | None) -> Path:
+    """conftest's DEMOS_DIR after pytest's start-up with ``--demos-dir`` (None: not given)."""
+    conftest.pytest_configure(SimpleNamespace(getoption=lambda name: demos_dir_option))
+    return conftest.DEMOS_DIR
+
+
+@pytest.fixture
+def clean_demos_env(monkeypatch, tmp_path):
+    """No $HARNESS_DEMOS_DIR, a user cache directory of the test's own; conftest's DEMOS_DIR and
+    the environment come back afterwards."""
+    monkeypatch.setattr(conftest, "DEMOS_DIR", conftest.DEMOS_DIR)
+    monkeypatch.delenv(DEMOS_DIR_ENV, raising=False)
+    monkeypatch.delenv("CI", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    return tmp_path
+
+
+def test_the_tests_look_for_demos_where_the_harness_does(clean_demos_env, monkeypatch):
+    tmp_path = clean_demos_env
+    # nothing given: the user cache directory, as `harness run`
+    assert _configured_demos_dir(None) == tmp_path / "cache" / "asilfd-harness" / "demos" == default_demos_dir()
+
+    monkeypatch.setenv(DEMOS_DIR_ENV, str(tmp_path / "from_env"))
+    assert _configured_demos_dir(None) == tmp_path / "from_env"
+
+    # pytest --demos-dir wins, and reaches the harness commands the tests start through the environment
+    assert _configured_demos_dir(str(tmp_path / "from_option")) == tmp_path / "from_option"
+    assert os.environ[DEMOS_DIR_ENV] == str(tmp_path / "from_option")
+
+
+def test_missing_demo_files_skip_saying_where_and_how_to_fetch_them(clean_demos_env, monkeypatch):
+    demos = clean_demos_env / "demos"
+    with pytest.raises(pytest.skip.Exception) as skipped:
+        conftest.require_demo_files(demos)
+    assert f"missing in {demos}" in str(skipped.value)
+    assert f"harness demos fetch --demos-dir {demos} --quality expert" in str(skipped.value)
+
+    monkeypatch.setenv("CI", "true")  # under CI the same absence fails the test
+    with pytest.raises(pytest.fail.Exception, match="CI: needs the paper's demo files"):
+        conftest.require_demo_files(demos)
+
+    for source in conftest.PAPER_FILES:  # every file there: no skip
+        (demos / source.folder).mkdir(parents=True, exist_ok=True)
+        (demos / source.folder / source.filename).touch()
+    assert conftest.require_demo_files(demos) == demos
