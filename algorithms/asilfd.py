@@ -16,7 +16,7 @@ On top of the shared ensemble update (``actor_critic.py``, REDQ-TD3):
    where mean|Q̄| is detached (as in TD3+BC), so the Q term has unit scale and λ is comparable
    across tasks.
 
-Departures from the authors' code (see DESIGN.md): they clear B_ς only when an episode is
+Departures from the authors' code (docs/algorithms.md): they clear B_ς only when an episode is
 admitted, so an admitted "trajectory" also carries every rejected episode before it; ours
 admits exactly the episode that earned it (``authors_trajectory_bug=True`` reproduces theirs).
 Their batch sampling used Python's unseeded ``random``; ours is seeded and deterministic.

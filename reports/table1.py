@@ -1,7 +1,7 @@
 """Seed-mean curves, the one smoothing rule, the surpass step, and Table 1 beside the paper's.
 
-Table 1 of the paper, for each algorithm × task (``DESIGN.md``, "Table 1, as the report must
-compute it"):
+Table 1 of the paper, for each algorithm × task (docs/reports.md, "Definitions", which also lists
+the paper's values of ``PAPER_TABLE1``):
 
 - Evaluated Performance = the seed-mean evaluation return at the last evaluation (the budget;
   500k steps in the paper) / the task's basic reward. Not smoothed.

@@ -1,5 +1,5 @@
-"""The paper's demonstration files (illidanlab/opolo-code, illidanlab/SAIL; DESIGN.md), read
-without pickle.
+"""The paper's demonstration files (illidanlab/opolo-code, illidanlab/SAIL; docs/demos.md, "The
+paper's layout"), read without pickle.
 
 The files are ``.npz`` archives with ``obs``, ``actions``, ``rewards``, ``episode_returns``,
 sometimes ``next_obs``, and an ``episode_starts`` object array that only pickle can read.
