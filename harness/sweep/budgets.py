@@ -58,7 +58,7 @@ class Budget:
 # The built-in budgets; a sweep file's `budgets:` changes them key by key or adds its own.
 DEFAULT_BUDGETS: dict[str, dict[str, Any]] = {
     "smoke": {
-        # 48 trials of paper_table1 in about 15 minutes on 2 cores (2 trials at a time, ~30 s each).
+        # sized for the whole paper_table1 grid (48 trials) on 2 cores; its wall time: BENCHMARKS.md, "Smoke sweep"
         "steps": 1000, "eval_every": 500, "eval_episodes": 2, "checkpoint_every": 500,
         "scale": {"start_steps": 0.025, "*_steps": 0.01}, "cap": {"utd": 2},
         "note": "smoke test of the plumbing: 1000 steps, 250 random start steps, pre-training "
