@@ -239,7 +239,8 @@ def stats_figure(aggregate: pd.DataFrame, improvement: pd.DataFrame, colors: dic
         ax = axes[r, 2]
         part = improvement[improvement["score"] == score]
         if part.empty:
-            ax.text(0.5, 0.5, "no A-SILfD (default) runs\nand other methods on the same tasks",
+            ax.text(0.5, 0.5, "P(A-SILfD > Y) needs finished runs of A-SILfD (default)\n"
+                    "and of another method on the same task and demos",
                     ha="center", va="center", transform=ax.transAxes, fontsize=9)
             ax.set_axis_off()
             continue

@@ -114,7 +114,7 @@ def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str,
     cadence_text = "; ".join(f"every {int(e):,} steps, {int(n)} episode{'s' * (int(n) != 1)}"
                              for e, n in cadence.to_numpy()) or "?"
     if any(int(e) != PAPER_EVAL_EVERY or int(n) != PAPER_EVAL_EPISODES for e, n in cadence.to_numpy()):
-        cadence_text += f"  (paper: every {PAPER_EVAL_EVERY:,} steps, {PAPER_EVAL_EPISODES} episodes)"
+        cadence_text += f"  (the authors' code: every {PAPER_EVAL_EVERY:,} steps, {PAPER_EVAL_EPISODES} episodes)"
     counts = trials["status"].value_counts()
     launches = meta.get("launches") if isinstance(meta.get("launches"), list) else []
     rows = [
@@ -258,8 +258,8 @@ def curve_notes(results: SweepResults, table: pd.DataFrame) -> list[str]:
     notes = [f"Budget {results.budget:,} steps per trial" + (f" (REDUCED: the paper uses {PAPER_STEPS:,})"
                                                               if results.budget < PAPER_STEPS else "")
              + f"; {seeds.min()}" + ("" if seeds.min() == seeds.max() else f" to {seeds.max()}")
-             + " seeds per line; bands ±1 std over seeds (ddof 1); evaluations aligned to the grid step that "
-               "scheduled them (docs/reports.md)."]
+             + f" seed{'' if seeds.max() == 1 else 's'} per line; bands ±1 std over seeds (ddof 1); evaluations "
+               "aligned to the grid step that scheduled them (docs/reports.md)."]
     if not table["complete"].all():
         notes.append("† a line whose trials have not all finished (see the metadata page): its later part may "
                      "average fewer seeds.")

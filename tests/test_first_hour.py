@@ -9,6 +9,7 @@ from types import SimpleNamespace
 
 import mujoco
 import numpy as np
+import pandas as pd
 import pytest
 
 from harness.demos.naming import DEMOS_DIR_ENV, default_demos_dir
@@ -85,3 +86,29 @@ def test_missing_demo_files_skip_saying_where_and_how_to_fetch_them(clean_demos_
         (demos / source.folder).mkdir(parents=True, exist_ok=True)
         (demos / source.folder / source.filename).touch()
     assert conftest.require_demo_files(demos) == demos
+
+
+def test_a_single_seed_is_one_seed_per_line():
+    from reports.pdf import curve_notes
+
+    def note(seeds: list[int]) -> str:
+        table = pd.DataFrame({"seeds_with_data": seeds, "complete": True})
+        return curve_notes(SimpleNamespace(budget=1000), table)[0]
+
+    assert "; 1 seed per line;" in note([1])
+    assert "; 1 to 3 seeds per line;" in note([1, 3])
+    assert "; 3 seeds per line;" in note([3, 3])
+
+
+def test_the_statistics_page_of_a_single_run_says_what_the_comparison_lacks():
+    from reports.figures import stats_figure
+    from reports.stats import SCORES
+
+    aggregate = pd.DataFrame([{"method": "asilfd", "label": "A-SILfD", "score": score, "statistic": statistic,
+                               "estimate": 0.1, "ci_low": 0.1, "ci_high": 0.1, "runs": 1, "strata": 1}
+                              for score in SCORES for statistic in ("IQM", "Mean")])
+    improvement = pd.DataFrame(columns=["reference", "other", "score", "probability", "ci_low", "ci_high", "strata"])
+    fig = stats_figure(aggregate, improvement, {"asilfd": "C0"}, [])
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert not any("no A-SILfD" in t for t in texts)  # there is an A-SILfD run; what is missing is another method
+    assert sum("and of another method on the same task and demos" in t for t in texts) == len(SCORES)
