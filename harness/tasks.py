@@ -1,8 +1,9 @@
-"""The benchmark's tasks and the paper's protocol constants (torch- and gymnasium-free).
+"""The benchmark's tasks and the protocol constants of Table 1 (torch- and gymnasium-free).
 
 The tasks are the Gymnasium MuJoCo v5 versions of the paper's four v2 tasks; ``basic_reward``
-is Table 1's threshold. The ``PAPER_*`` constants are the paper's evaluation protocol: a run or
-sweep with less is 'reduced'.
+is Table 1's threshold. The ``PAPER_*`` constants are the protocol a run or sweep is measured
+against (with less it is 'reduced'): the paper's steps and seeds, and the evaluation cadence of
+the authors' code, which the paper does not state.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ PAPER_STEPS = 500_000
 PAPER_EVAL_EVERY = 2000
 """environment steps between evaluations (the authors' code)"""
 PAPER_EVAL_EPISODES = 10
-"""deterministic-policy episodes per evaluation"""
+"""deterministic-policy episodes per evaluation (the authors' code)"""
 PAPER_SEEDS = (10, 20, 30)
 """the seeds of Table 1"""
 

@@ -37,17 +37,17 @@ class Budget:
     """what the budget is for, shown on screen and kept in sweep.json"""
 
     def reduced(self) -> bool:
-        """Anything less than the paper's protocol: fewer steps, scaled or capped parameters, or
-        sparser evaluation."""
+        """Anything less than the ``paper`` budget: fewer steps than the paper's, scaled or capped
+        parameters, or sparser evaluation than the authors' code's."""
         return (self.steps < PAPER_STEPS or bool(self.scale) or bool(self.cap)
                 or self.eval_every > PAPER_EVAL_EVERY or self.eval_episodes < PAPER_EVAL_EPISODES)
 
     def describe(self) -> str:
-        """One line: how this budget differs from the paper's protocol."""
+        """One line: how this budget differs from the ``paper`` budget."""
         parts = [f"{self.steps} steps (paper {PAPER_STEPS})"]
         if self.eval_every > PAPER_EVAL_EVERY or self.eval_episodes < PAPER_EVAL_EPISODES:
             parts.append(f"evaluation every {self.eval_every} steps over {self.eval_episodes} episodes "
-                         f"(paper: {PAPER_EVAL_EVERY}, {PAPER_EVAL_EPISODES})")
+                         f"(authors' code: {PAPER_EVAL_EVERY}, {PAPER_EVAL_EPISODES})")
         if self.scale:
             parts.append("scaled " + ", ".join(f"{p}×{f:g}" for p, f in self.scale.items()))
         if self.cap:
@@ -72,7 +72,7 @@ DEFAULT_BUDGETS: dict[str, dict[str, Any]] = {
     "paper": {
         "steps": PAPER_STEPS, "eval_every": PAPER_EVAL_EVERY, "eval_episodes": PAPER_EVAL_EPISODES,
         "checkpoint_every": 10_000,
-        "note": "the paper's budget and evaluation protocol; meant for a cluster",
+        "note": "the paper's 500k steps, evaluated as the authors' code does; meant for a cluster",
     },
 }
 
