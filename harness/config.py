@@ -56,7 +56,7 @@ class RunConfig:
     checkpoint_every: int = 10_000
     """environment steps between checkpoints (written at the next episode end)"""
     threads: int = 2
-    """torch CPU threads"""
+    """torch CPU threads; beyond the idle cores they slow a run (README: 16.6 env steps/s at 2 against 56 at 1)"""
     device: str = "auto"
     """torch device: auto (cuda when available, else cpu), cpu, cuda or cuda:N"""
     precision: str = "auto"
