@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# How a sweep should use the cores (issue 11, item 4), measured in one go on the CPU: total env
+# How a sweep should use the cores, measured in one go on the CPU: total env
 # steps/s of the default A-SILfD step (Hopper-v5) with one process at all N threads against N
 # processes at 1 thread each, side by side, as a sweep with `resources: {cpu: 1}` runs them.
 #

@@ -34,7 +34,7 @@ VIDEO_SUFFIXES = (".mp4", ".gif")
 VIDEO_FPS = 30.0
 """default frame rate of a video: a frame every 4th step of MuJoCo tasks simulated at 125 Hz.
 Offscreen rendering without a GPU (Mesa's llvmpipe) is slow, a few frames per second on a
-loaded 2-core machine (BENCHMARKS.md), so frames nobody would see are not rendered."""
+loaded 2-core AMD EPYC, 2026-12-14 (BENCHMARKS.md), so frames nobody would see are not rendered."""
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """One run of the paper authors' own A-SILfD code on Gymnasium's Hopper-v5, for the comparison
-with ours (issue 15, item 5; RESULTS.md). Their code is not in this repository: PATH is a
+with ours (RESULTS.md). Their code is not in this repository: PATH is a
 checkout of github.com/ccclll777/A-SILfD (read at e731187).
 
     python evidence/authors_runs/run.py --authors PATH --seed 40 --steps 30000 \
