@@ -1,4 +1,4 @@
-"""Hostile inputs and faults through the CLI (issue 10): each ends with exit 2, one line on stderr
+"""Hostile inputs and faults through the CLI: each ends with exit 2, one line on stderr
 naming the input, and every directory involved byte for byte as it was."""
 
 from __future__ import annotations
