@@ -10,8 +10,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("algorithms", "baselines", "harness", "reports")
 # Packages a module may import inside a function: optional or slow to import.
-HEAVY = {"ray", "mlflow", "optuna", "minari", "torch", "gymnasium", "yaml", "matplotlib", "pandas", "scipy",
-         "imageio", "imageio_ffmpeg"}
+HEAVY = {"ray", "mlflow", "optuna", "minari", "torch", "gymnasium", "mujoco", "yaml", "matplotlib", "pandas",
+         "scipy", "imageio", "imageio_ffmpeg"}
 
 
 def module_name(path: Path) -> str:
