@@ -77,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main_run(args: argparse.Namespace) -> int:
     from harness.registry import get_algo  # torch: not for the commands that never train (report)
-    from harness.trainer import Trainer, read_run_config
+    from harness.trainer import Interrupted, Trainer, read_run_config
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",
@@ -129,6 +129,12 @@ def main_run(args: argparse.Namespace) -> int:
         print(f"tracking: {ui}", file=sys.stderr)
     try:
         final = trainer.train()
+    except Interrupted as e:  # SIGINT or SIGTERM: saved at the step it came (Trainer.stop_point)
+        if tracker is not None:
+            tracker.interrupted(e.saved())
+        print(f"\n{e.saved()}\ncontinue with: harness run --resume {trainer.run_dir}" + " --track" * args.track,
+              file=sys.stderr)
+        return e.exit_code
     except BaseException as e:
         if tracker is not None:
             tracker.fail("".join(traceback.format_exception_only(type(e), e)).strip())

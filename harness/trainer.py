@@ -8,12 +8,25 @@ flight, so a checkpoint needs no simulator state: networks, optimizers, buffers,
 generator (the environment's included), the counters and the number of metric rows written.
 Resuming reloads it, cuts ``metrics.csv`` back to that many rows, and replays from there, so a
 resumed run is the uninterrupted run, metric for metric.
+
+A stop (SIGINT, SIGTERM, or ``request_stop`` from a sweep's trial) during online training is
+taken at the next step, between two steps' updates, or between two evaluation episodes: the
+trainer writes a checkpoint there and ``status.json`` with that step, then raises ``Interrupted``
+(``harness run`` exits 130 or 143 saying what was saved and how to resume). Such a checkpoint can
+fall inside an episode: it then also holds the episode in flight (the MuJoCo simulator's
+integration state, the derived body positions the next step reads before it integrates, the time
+limit's count, the observation and the return so far), so that the resumed run is again the
+uninterrupted one, bit for bit. A second signal stops at once, keeping the last checkpoint. During
+pre-training nothing can be saved yet: a signal stops at once there.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import pickle
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -36,11 +49,50 @@ from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_te
 from harness.locks import FALLBACK_FILE, DirectoryLock
 from harness.provenance import record_segment
 from harness.registry import get_algo
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog, write_status
+from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, STATUS_FILE, MetricsLog, write_status
 from harness.tasks import get_task
 
 PROGRESS_EVERY = 500
 """environment steps between ``on_progress`` calls"""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""the signals a run stops on, after saving a checkpoint (``Interrupted``)"""
+MUJOCO_DERIVED = ("xpos", "xquat", "cfrc_ext")
+"""MjData fields outside MuJoCo's integration state that the tasks' ``step`` reads before
+integrating (Ant's torso position for its forward reward); saved with an episode in flight"""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal (or ``Trainer.request_stop``). ``checkpoint``: the checkpoint
+    written at ``step`` before stopping, or None when none could be (during pre-training, or on a
+    second signal); ``kept``: the step of the checkpoint the run resumes from (None: none yet)."""
+
+    def __init__(self, signum: int, step: int, checkpoint: Path | None, kept: int | None):
+        self.signum, self.step, self.checkpoint, self.kept = signum, step, checkpoint, kept
+        super().__init__(self.saved())
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's code of a process its signal ended: 130 for SIGINT, 143 for SIGTERM."""
+        return 128 + self.signum
+
+    @property
+    def signal_name(self) -> str:
+        try:
+            return signal.Signals(self.signum).name
+        except ValueError:
+            return f"signal {self.signum}"
+
+    def saved(self) -> str:
+        """What was saved, in one line."""
+        if self.checkpoint is not None:
+            return (f"stopped by {self.signal_name} at step {self.step}: saved {self.checkpoint} and "
+                    f"{STATUS_FILE} (step {self.step})")
+        if self.kept is None:
+            return (f"stopped by {self.signal_name} at step {self.step}, before the first checkpoint (during "
+                    "pre-training): nothing was saved, so a resume starts the run over")
+        return (f"stopped by {self.signal_name} at step {self.step} before a checkpoint could be written: the "
+                f"last checkpoint (step {self.kept}) is kept, and a resume continues from it")
+
 
 def first_line(error: Exception) -> str:
     """An exception's message cut to one line (torch's load errors run to several)."""
@@ -92,6 +144,9 @@ class Trainer:
     ``on_evaluation(row)`` is called after every metrics row, ``on_checkpoint(path, step)``
     after every checkpoint, ``on_progress(step)`` every ``PROGRESS_EVERY`` steps (the sweep runner
     reports all three to Ray Tune; the last keeps its live step column moving).
+
+    ``train`` stops on SIGINT and SIGTERM when it runs in the main thread; elsewhere (a sweep's
+    trial) ``request_stop`` asks for the same stop (module docstring).
     """
 
     def __init__(
@@ -150,6 +205,12 @@ class Trainer:
         self.last_eval_return = math.nan
         self.demos: Demonstrations | None = None  # loaded on first need; only pretrain uses them
         self.lock: DirectoryLock | None = None  # held from create / resume until train() ends
+        self.obs: np.ndarray | None = None
+        """the observation of the episode in flight (None at an episode boundary, before the reset)"""
+        self.stop_signal: int | None = None
+        """set by a signal or ``request_stop``: the run stops at its next step"""
+        self.online = False  # past pre-training: a stop can be saved
+        self.checkpoint_step: int | None = None  # the step of the last checkpoint written or loaded
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -206,51 +267,110 @@ class Trainer:
     # ------------------------------------------------------------------ the loop
     def train(self) -> dict[str, Any]:
         """Pre-train (a new run), then the online loop: act, store, update every step; at an
-        episode end, evaluate and checkpoint when they are due."""
+        episode end, evaluate and checkpoint when they are due. A stop raises ``Interrupted``
+        after saving (module docstring)."""
         try:
-            return self._train()
+            with self.stop_signals():
+                return self._train()
         finally:
             if self.lock is not None:
                 self.lock.release()
+
+    def request_stop(self, signum: int = signal.SIGINT) -> None:
+        """Stop at the next step, saving a checkpoint there (callable from any thread)."""
+        if self.stop_signal is None:
+            self.stop_signal = signum
+
+    @contextlib.contextmanager
+    def stop_signals(self):
+        """SIGINT and SIGTERM handled while training, in the main thread (signals can only be
+        caught there; a signal the process ignores stays ignored)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+        for s, handler in previous.items():
+            if handler is not signal.SIG_IGN:
+                signal.signal(s, self._on_signal)
+        try:
+            yield
+        finally:
+            for s, handler in previous.items():
+                if handler is not signal.SIG_IGN:
+                    signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        if self.online and self.stop_signal is None:
+            self.stop_signal = signum  # taken at the next step (``stop_point``)
+            return
+        # pre-training (nothing to save), or a second signal: stop at once
+        raise Interrupted(signum, self.step, None, self.checkpoint_step)
+
+    def stop_point(self) -> None:
+        """Where a requested stop is taken: save a checkpoint and raise ``Interrupted``. Within an
+        episode the episode is saved too; where the environment cannot be saved mid-episode
+        (not MuJoCo) the stop waits for the episode's end."""
+        if self.stop_signal is None or not self.online:
+            return
+        episode = None
+        if self.obs is not None:
+            episode = self.episode_state()
+            if episode is None:
+                return
+        self.clock.lap()
+        path = self.save_checkpoint(episode=episode)
+        raise Interrupted(self.stop_signal, self.step, path, self.step)
 
     def _train(self) -> dict[str, Any]:
         write_status(self.run_dir, "running", self.step)
         record_segment(self.run_dir, self.step, self.run.precision, self.run.threads, str(self.device))
         if self.step == 0 and self.episodes == 0 and not (self.run_dir / CHECKPOINT_FILE).exists():
             self.pretrain()
-        bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
-                   unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")
+        self.bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
+                        unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")
         self.clock.start()
-        obs, _ = self.env.reset(seed=self.run.seed if self.episodes == 0 else None)
+        self.online = True
+        if self.obs is None:  # not resumed inside an episode
+            self.at_boundary()  # an evaluation a stop cut short (resumed), else nothing is due
+            self.obs, _ = self.env.reset(seed=self.run.seed if self.episodes == 0 else None)
         while self.step < self.run.steps:
-            transition = self.act(obs)
+            self.stop_point()
+            transition = self.act(self.obs)
             self.store(transition)
             self.update()
-            obs = transition.next_obs
+            self.obs = transition.next_obs
             if self.step % 100 == 0:
-                bar.update(self.step - bar.n)
+                self.bar.update(self.step - self.bar.n)
             if self.on_progress is not None and self.step % PROGRESS_EVERY == 0:
                 self.on_progress(self.step)
             if not (transition.terminated or transition.truncated):
                 continue
             self.end_episode()
-            if self.step >= self.next_eval:
-                self.scheduled_evaluation()
-                bar.set_postfix(self.postfix(), refresh=False)
-            if self.step >= self.next_checkpoint:
-                self.clock.lap()
-                self.save_checkpoint()
-            obs, _ = self.env.reset()
-        bar.update(self.step - bar.n)
+            self.obs = None
+            self.at_boundary()
+            self.obs, _ = self.env.reset()
+        self.bar.update(self.step - self.bar.n)
         now = self.clock.lap()
         rows = self.metrics.read()
         evaluated_here = rows and rows[-1]["step"] == str(self.step)  # the last episode ended on it
         final = rows[-1] if evaluated_here else self.evaluate(sps=self.clock.steps_per_second(now))
-        bar.set_postfix(self.postfix())
-        bar.close()
+        self.online = False  # the run's results are complete: a signal now stops at once
+        self.bar.set_postfix(self.postfix())
+        self.bar.close()
         atomic_torch_save(self.algo.actor_state_dict(), self.run_dir / ACTOR_FILE)
         write_status(self.run_dir, "finished", self.step)
         return final
+
+    def at_boundary(self) -> None:
+        """An episode's end (before the next reset): the evaluation and checkpoint when due,
+        and a stop that waited for it."""
+        if self.step >= self.next_eval:
+            self.scheduled_evaluation()
+            self.bar.set_postfix(self.postfix(), refresh=False)
+        if self.step >= self.next_checkpoint:
+            self.clock.lap()
+            self.save_checkpoint()
+        self.stop_point()
 
     def pretrain(self) -> None:
         """The algorithm's offline phase on the demos (a no-op for most), then checkpoint 0."""
@@ -312,8 +432,11 @@ class Trainer:
         def policy(obs: np.ndarray) -> np.ndarray:
             return self.algo.act(obs, explore=False)
 
-        return [run_episode(self.eval_env, policy, eval_seed(self.run.seed, evaluation, episode))[0]
-                for episode in range(self.run.eval_episodes)]
+        returns = []
+        for episode in range(self.run.eval_episodes):
+            self.stop_point()  # nothing of this evaluation is kept yet: it reruns on resume
+            returns.append(run_episode(self.eval_env, policy, eval_seed(self.run.seed, evaluation, episode))[0])
+        return returns
 
     def evaluate(self, sps: float) -> dict[str, Any]:
         returns = self.evaluation_returns(self.evaluations)
@@ -351,7 +474,10 @@ class Trainer:
         raise HarnessError(error)
 
     # ------------------------------------------------------------------ checkpoints
-    def save_checkpoint(self) -> Path:
+    def save_checkpoint(self, episode: dict[str, Any] | None = None) -> Path:
+        """The checkpoint of now: at an episode boundary (the next due one scheduled after it),
+        or with ``episode`` (``episode_state``) inside one, where a stop is taken."""
+        next_checkpoint = self.next_checkpoint if episode is not None else self.step + self.run.checkpoint_every
         state = {
             "algo": self.algo.state_dict(),
             "env_rng": self.env.unwrapped.np_random.bit_generator.state,
@@ -367,12 +493,16 @@ class Trainer:
                 "pretrain_metrics": dict(self.pretrain_metrics),
                 "last_eval_return": self.last_eval_return,
                 "metric_rows": self.metrics.rows,
+                "next_checkpoint": next_checkpoint,
             },
         }
+        if episode is not None:
+            state["loop"]["episode"] = episode
         path = self.run_dir / CHECKPOINT_FILE
         atomic_torch_save(state, path)
         write_status(self.run_dir, "running", self.step)  # sweeps and reports read progress here
-        self.next_checkpoint = self.step + self.run.checkpoint_every
+        self.next_checkpoint = next_checkpoint
+        self.checkpoint_step = self.step
         if self.on_checkpoint is not None:
             self.on_checkpoint(path, self.step)
         return path
@@ -407,6 +537,10 @@ class Trainer:
             last_eval_return = validate.number(loop["last_eval_return"], f"{where}: last_eval_return",
                                                allow_nan=True)
             metric_rows = validate.integer(loop["metric_rows"], f"{where}: metric_rows", high=self.metrics.rows)
+            # checkpoints from before the key: the next one falls checkpoint_every after this one
+            next_checkpoint = validate.integer(loop.get("next_checkpoint", step + self.run.checkpoint_every),
+                                               f"{where}: next_checkpoint")
+            episode = self.checked_episode(loop["episode"], f"{where}: episode") if "episode" in loop else None
             env_rng = state["env_rng"]
             # on a scratch generator first: a bad state must fail before the algorithm is touched
             type(self.env.unwrapped.np_random.bit_generator)().state = env_rng
@@ -424,10 +558,82 @@ class Trainer:
         self.last_eval_return = last_eval_return
         self.metrics.truncate(metric_rows)
         # The next checkpoint comes at the same boundary as in an uninterrupted run.
-        self.next_checkpoint = self.step + self.run.checkpoint_every
+        self.next_checkpoint = next_checkpoint
+        self.checkpoint_step = step
         # Seed once (gymnasium needs a first seeded reset), then restore the stream.
         self.env.reset(seed=self.run.seed)
         self.env.unwrapped.np_random.bit_generator.state = env_rng
+        if episode is not None:  # a stop inside an episode: the loop continues that episode
+            self.restore_episode(episode)
+
+    # ------------------------------------------------------------------ an episode in flight
+    def episode_state(self) -> dict[str, Any] | None:
+        """The episode in flight, as a checkpoint holds it; None where the environment is not a
+        MuJoCo one (its state cannot be saved: a stop waits for the episode's end)."""
+        import mujoco
+
+        sim = self.env.unwrapped
+        limit = time_limit(self.env)
+        if not (hasattr(sim, "model") and hasattr(sim, "data")) or limit is None or self.obs is None:
+            return None
+        physics = np.empty(mujoco.mj_stateSize(sim.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+        mujoco.mj_getState(sim.model, sim.data, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        return {
+            "obs": torch.from_numpy(np.array(self.obs)),
+            "return": float(self.episode_return),
+            "elapsed_steps": int(limit._elapsed_steps),
+            "mujoco": {"state": torch.from_numpy(physics),
+                       **{name: torch.from_numpy(np.array(getattr(sim.data, name))) for name in MUJOCO_DERIVED}},
+        }
+
+    def checked_episode(self, episode: Any, where: str) -> dict[str, Any]:
+        """A checkpoint's episode in flight with every value checked against this run's task."""
+        import mujoco
+
+        episode = validate.mapping(episode, where)
+        sim = self.env.unwrapped
+        if not (hasattr(sim, "model") and hasattr(sim, "data")) or time_limit(self.env) is None:
+            raise validate.CorruptFile(f"{where}: this run's environment cannot continue an episode")
+        physics = validate.mapping(episode["mujoco"], f"{where}: mujoco")
+        shapes = {"state": (mujoco.mj_stateSize(sim.model, mujoco.mjtState.mjSTATE_INTEGRATION),),
+                  **{name: getattr(sim.data, name).shape for name in MUJOCO_DERIVED}}
+        arrays = {}
+        for name, shape in shapes.items():
+            value = physics[name]
+            if (not isinstance(value, torch.Tensor) or value.dtype != torch.float64
+                    or tuple(value.shape) != tuple(shape)):
+                raise validate.CorruptFile(f"{where}: mujoco.{name} is not a float64 array of shape {tuple(shape)}")
+            arrays[name] = value.contiguous().numpy()
+        obs = episode["obs"]
+        if not isinstance(obs, torch.Tensor) or not obs.is_floating_point() or tuple(obs.shape) != (self.task.obs_dim,):
+            raise validate.CorruptFile(f"{where}: obs is not an observation of {self.task.env_id}")
+        return {"obs": obs.numpy(), "return": validate.number(episode["return"], f"{where}: return"),
+                "elapsed_steps": validate.integer(episode["elapsed_steps"], f"{where}: elapsed_steps",
+                                                  high=self.task.max_episode_steps),
+                "mujoco": arrays}
+
+    def restore_episode(self, episode: dict[str, Any]) -> None:
+        """Put the episode of ``checked_episode`` back into the environment (after its reset)."""
+        import mujoco
+
+        sim = self.env.unwrapped
+        mujoco.mj_setState(sim.model, sim.data, episode["mujoco"]["state"], mujoco.mjtState.mjSTATE_INTEGRATION)
+        for name in MUJOCO_DERIVED:
+            getattr(sim.data, name)[...] = episode["mujoco"][name]
+        time_limit(self.env)._elapsed_steps = episode["elapsed_steps"]
+        self.obs = episode["obs"].copy()
+        self.episode_return = episode["return"]
+
+
+def time_limit(env: Any) -> Any:
+    """The ``TimeLimit`` wrapper of ``env`` (None if it has none)."""
+    from gymnasium.wrappers import TimeLimit
+
+    while env is not None:
+        if isinstance(env, TimeLimit):
+            return env
+        env = getattr(env, "env", None)
+    return None
 
 
 def holds_files(run_dir: Path) -> bool:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import csv
+import os
+import signal
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -13,7 +16,7 @@ import torch
 from harness import envs, tasks
 from harness.config import RunConfig
 from harness.rundir import NOT_DETERMINISTIC, read_status
-from harness.trainer import Trainer
+from harness.trainer import Interrupted, Trainer
 from tests.conftest import TINY_PARAMS
 
 
@@ -166,3 +169,154 @@ def test_asilfd_with_expert_demos_beats_a_random_policy_quickly(tmp_path, demos_
     random_return = random_policy_return()
     assert random_return < 50
     assert max(returns) > max(120.0, 3 * random_return), (returns, random_return)
+
+
+# ---------------------------------------------------------------------- stops: SIGINT, SIGTERM, request_stop
+def stop_at(trainer: Trainer, step: int, signum: int = signal.SIGINT) -> None:
+    """Ask ``trainer`` to stop right after the update of ``step`` (as a signal handler would)."""
+    update = trainer.update
+
+    def update_then_stop() -> None:
+        update()
+        if trainer.step == step:
+            trainer.request_stop(signum)
+
+    trainer.update = update_then_stop
+
+
+def same_run(a: Path, b: Path) -> None:
+    assert metrics(a) == metrics(b)
+    actor_a = torch.load(a / "actor.pt", weights_only=True)
+    actor_b = torch.load(b / "actor.pt", weights_only=True)
+    assert all(torch.equal(actor_a[k], actor_b[k]) for k in actor_a)
+    assert read_status(a) == read_status(b)
+
+
+@pytest.mark.parametrize("algo, stop", [("asilfd", 337), ("asilfd", 101), ("sail", 450)])
+def test_a_stop_inside_an_episode_saves_it_and_the_resumed_run_is_the_uninterrupted_one(tmp_path, demos_dir,
+                                                                                        algo, stop):
+    # checkpoint_every beyond the run: before the stop only checkpoint 0 (after pre-training) exists
+    run = tiny_run(demos_dir, algo=algo, checkpoint_every=10_000)
+    trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "stopped", progress=False)
+    stop_at(trainer, stop, signal.SIGTERM)
+    with pytest.raises(Interrupted) as e:
+        trainer.train()
+    assert e.value.step == stop and e.value.exit_code == 143 and e.value.checkpoint is not None
+    assert f"at step {stop}: saved" in e.value.saved()
+    assert read_status(tmp_path / "stopped") == {"status": "running", "step": stop}
+    state = torch.load(tmp_path / "stopped" / "checkpoint.pt", weights_only=True)
+    assert state["loop"]["step"] == stop and "episode" in state["loop"], "saved inside the episode"
+    assert state["loop"]["next_checkpoint"] == 10_000
+    rows_before = len(metrics(tmp_path / "stopped")) if stop > 200 else 0  # the first evaluation comes at ~200
+    assert (tmp_path / "stopped" / "metrics.csv").exists() == (rows_before > 0)
+
+    resumed = Trainer.resume(tmp_path / "stopped", progress=False)
+    assert resumed.step == stop and (not rows_before or len(metrics(tmp_path / "stopped")) == rows_before)
+    resumed.train()
+    train(run, tmp_path / "whole")
+    same_run(tmp_path / "stopped", tmp_path / "whole")
+
+
+@pytest.mark.parametrize("episode_call", [3, 5])
+def test_a_stop_during_an_evaluation_reruns_that_evaluation_on_resume(tmp_path, demos_dir, monkeypatch, episode_call):
+    """Evaluations of two episodes at ~200, ~400 and the final one at 600: the stop comes after
+    the first episode of the second evaluation (call 3) or of the final one (call 5)."""
+    from harness import trainer as trainer_module
+
+    run = tiny_run(demos_dir)
+    trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "stopped", progress=False)
+    calls = []
+    real_episode = trainer_module.run_episode
+
+    def counted(env, policy, seed, on_step=None):
+        calls.append(seed)
+        if len(calls) == episode_call:
+            trainer.request_stop()
+        return real_episode(env, policy, seed, on_step)
+
+    monkeypatch.setattr(trainer_module, "run_episode", counted)
+    with pytest.raises(Interrupted) as e:
+        trainer.train()
+    monkeypatch.setattr(trainer_module, "run_episode", real_episode)
+    assert e.value.exit_code == 130 and len(calls) == episode_call
+    rows = metrics(tmp_path / "stopped")
+    assert len(rows) == (episode_call - 1) // 2, "the cut evaluation wrote no row"
+    state = torch.load(tmp_path / "stopped" / "checkpoint.pt", weights_only=True)
+    assert ("episode" in state["loop"]) == (episode_call == 5)  # the final evaluation comes mid-episode
+    assert state["loop"]["step"] == (600 if episode_call == 5 else e.value.step)
+
+    Trainer.resume(tmp_path / "stopped", progress=False).train()
+    train(run, tmp_path / "whole")
+    same_run(tmp_path / "stopped", tmp_path / "whole")
+
+
+def test_a_signal_during_pre_training_stops_at_once_and_a_second_signal_does_too(tmp_path, demos_dir):
+    run = tiny_run(demos_dir, steps=300)
+    trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "pre", progress=False)
+    pretrain = trainer.algo.pretrain
+
+    def pretrain_signalled(demos):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1)  # the handler runs here
+        return pretrain(demos)
+
+    trainer.algo.pretrain = pretrain_signalled
+    with pytest.raises(Interrupted) as e:
+        trainer.train()
+    assert e.value.checkpoint is None and e.value.kept is None and e.value.exit_code == 130
+    assert "nothing was saved" in e.value.saved()
+    assert not (tmp_path / "pre" / "checkpoint.pt").exists()
+    assert read_status(tmp_path / "pre") == {"status": "running", "step": 0}
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler, "the handlers are put back"
+
+    # Online: the first SIGTERM asks for a stop, a second one before the next step stops at once.
+    trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "twice", progress=False)
+    update = trainer.update
+
+    def update_signalled_twice() -> None:
+        update()
+        if trainer.step == 150:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.5)
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1)
+
+    trainer.update = update_signalled_twice
+    with pytest.raises(Interrupted) as e:
+        trainer.train()
+    assert e.value.checkpoint is None and e.value.kept == 0 and e.value.exit_code == 143
+    assert "the last checkpoint (step 0) is kept" in e.value.saved()
+    assert read_status(tmp_path / "twice")["step"] == 0
+    Trainer.resume(tmp_path / "twice", progress=False).train()
+    train(run, tmp_path / "whole")
+    same_run(tmp_path / "twice", tmp_path / "whole")
+
+
+@pytest.mark.parametrize("task", ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"])
+def test_an_episode_in_flight_continues_bit_for_bit_on_every_task(tmp_path, task):
+    """The simulator state a stop saves (``Trainer.episode_state``) continues every task's
+    episode exactly: observations, rewards and ends of the next 200 steps."""
+    import numpy as np
+
+    run = RunConfig(algo="td3", task=task, demos="none", seed=5, steps=1000, threads=1, precision="fp32")
+    first = Trainer.create(run, {"hidden": [8]}, tmp_path / "a", progress=False)
+    actions = np.random.default_rng(0).uniform(-0.2, 0.2, (260, first.task.act_dim))
+    first.obs, _ = first.env.reset(seed=5)
+    for action in actions[:60]:
+        first.obs = first.env.step(action)[0]
+    first.episode_return = 12.5
+    saved = torch.load(_save(first.episode_state(), tmp_path / "e.pt"), weights_only=True)
+    expected = [first.env.step(a)[:4] for a in actions[60:]]
+    second = Trainer.create(run, {"hidden": [8]}, tmp_path / "b", progress=False)
+    second.env.reset(seed=5)
+    second.restore_episode(second.checked_episode(saved, "episode"))
+    assert second.episode_return == 12.5 and np.array_equal(second.obs, saved["obs"].numpy())
+    got = [second.env.step(a)[:4] for a in actions[60:]]
+    assert not any(te for _, _, te, _ in expected[:10]), "the saved episode runs on"
+    for (o1, r1, te1, tr1), (o2, r2, te2, tr2) in zip(expected, got):
+        assert np.array_equal(o1, o2) and r1 == r2 and te1 == te2 and tr1 == tr2
+
+
+def _save(obj, path: Path) -> Path:
+    torch.save(obj, path)
+    return path

@@ -197,6 +197,15 @@ class TrialTracker:
                 _retry(lambda n=name: self.client.log_artifact(self.run_id, str(self.run_dir / n)))
         _retry(lambda: self.client.set_terminated(self.run_id, "FINISHED"))
 
+    def interrupted(self, note: str) -> None:
+        """The run was stopped by a signal after saving (``trainer.Interrupted``): KILLED, not
+        FAILED; a resume reopens it."""
+        try:
+            _retry(lambda: self.client.set_tag(self.run_id, "interrupted", note[:5000]))
+            _retry(lambda: self.client.set_terminated(self.run_id, "KILLED"))
+        except Exception:  # noqa: BLE001 - the run's own files say what was saved
+            pass
+
     def fail(self, error: str) -> None:
         try:
             _retry(lambda: self.client.set_tag(self.run_id, "error", error[:5000]))
