@@ -25,7 +25,11 @@ as it is reported; and the study lives in one SQLite file that Optuna reopens as
 tasks on the same Ray as sweeps (a private local Ray, or ``--address``). ``--resume`` continues
 the study: a trial that was running when the process died is *continued*, with the same
 parameters, from its run directories' last checkpoints (not re-sampled), then new trials run
-until ``--trials`` have finished. One ``harness tune`` process per study at a time.
+until ``--trials`` have finished; the sampler is seeded from ``--seed`` and the number of trials
+the study already has, so a restart draws new parameters instead of replaying its first ones.
+One ``harness tune`` process per study at a time: the study directory is locked before the study
+is opened (a second tuner is refused, with the holder's pid, having touched nothing), and
+``--resume`` refuses a file that is not an Optuna study of this space.
 
 The best parameters go to ``tuned/<space>_<task>.yaml`` (``--out``; the directory is
 ``$HARNESS_TUNED_DIR`` when set; several tasks: ``<space>_<A+B>.yaml``), rewritten after every
@@ -41,6 +45,7 @@ of a one-run trial; ``trials/<number>/<task>_s<seed>/`` for each run of a larger
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Callable
@@ -52,6 +57,7 @@ from typing import Any
 from harness.config import RunConfig, parse_overrides
 from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
+from harness.locks import DirectoryLock, LockedError
 from harness.rundir import CONFIG_FILE
 from harness.sweep.budgets import builtin_budget, scale_params
 from harness.tasks import get_task
@@ -145,15 +151,20 @@ class Tuning:
         if len(set(self.seeds)) < len(self.seeds):
             raise HarnessError(f"--seeds {','.join(map(str, self.seeds))}: a seed is named twice")
         self.key = "+".join(t.env_id for t in self.tasks)
+        for name in ("steps", "eval_every", "eval_episodes", "threads"):  # 0 is no "budget's default"
+            value = getattr(options, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+                raise HarnessError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
         budget = builtin_budget(options.budget, options.steps)
         steps = budget.steps
         self.budget_name = options.budget
-        threads = options.threads or (1 if options.parallel > 1 else os.cpu_count() or 1)
+        threads = options.threads if options.threads is not None else 1 if options.parallel > 1 else os.cpu_count() or 1
         self.run = RunConfig(
             algo="asilfd", task=self.tasks[0].env_id, demos=options.demos,
             demos_dir=str(Path(options.demos_dir).resolve()) if options.demos_dir else None, seed=options.seed,
-            steps=steps, eval_every=min(options.eval_every or budget.eval_every, steps),
-            eval_episodes=options.eval_episodes or budget.eval_episodes,
+            steps=steps, eval_every=min(options.eval_every if options.eval_every is not None else budget.eval_every,
+                                        steps),
+            eval_episodes=options.eval_episodes if options.eval_episodes is not None else budget.eval_episodes,
             checkpoint_every=budget.checkpoint_every, threads=threads,
         )
         # ``auto`` resolved here, on the driver, so every trial of the study runs at one precision.
@@ -172,10 +183,20 @@ class Tuning:
         self.dir = Path(options.storage).expanduser().resolve() / f"tune_{self.space.name}_{self.key}"
         self.storage_url = f"sqlite:///{self.dir / STUDY_DB}"
         self.storage: Any = None  # the study's Optuna storage, opened by `study`
+        self.lock: DirectoryLock | None = None  # the study directory's, held from `study` on
         self.out = Path(options.out) if options.out else tuned_file(self.key, space=self.space.name)
         self.settings = {"space": self.space.name, "tasks": [t.env_id for t in self.tasks], "seeds": self.seeds,
                          "demos": options.demos, "seed": options.seed, "budget": options.budget, "steps": steps,
                          "fixed": self.fixed, "precision": self.run.precision}
+
+    def close(self) -> None:
+        """Release the study: its storage's connections, then the directory's lock."""
+        if self.storage is not None:
+            with contextlib.suppress(Exception):
+                self.storage.engine.dispose()
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
 
     @property
     def runs(self) -> list[tuple[str, int]]:
@@ -183,15 +204,28 @@ class Tuning:
         return [(task.env_id, seed) for task in self.tasks for seed in self.seeds]
 
     def study(self, resume: bool) -> Any:
+        """The study, new or (``resume``) continued. The study directory's lock is taken first and
+        held until the process ends: a second tuner of the same study is refused before it has
+        touched the study (its running trial, its files)."""
         import optuna
 
-        exists = (self.dir / STUDY_DB).exists()
+        db = self.dir / STUDY_DB
+        exists = db.exists()
         if exists and not resume:
             raise HarnessError(f"{self.dir} already holds a {self.space.name} study: continue it with --resume, "
                                "or choose another --storage")
         if resume and not exists:
-            raise HarnessError(f"nothing to resume: {self.dir / STUDY_DB} does not exist")
+            raise HarnessError(f"nothing to resume: {db} does not exist")
+        created = not self.dir.exists()
         self.dir.mkdir(parents=True, exist_ok=True)
+        try:
+            self.lock = DirectoryLock(self.dir, "study directory").acquire()
+        except LockedError:
+            if created:
+                self.dir.rmdir()
+            raise
+        if resume:
+            check_study_file(db, self.space.name)  # before Optuna writes its tables into another file
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         # Our own handle on the storage: its public methods map trial numbers to trial ids.
         try:
@@ -201,6 +235,11 @@ class Tuning:
                 sampler=optuna.samplers.TPESampler(seed=self.run.seed),
                 pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=1),
             )
+            # A restarted study draws on from where it is: the seeded sampler would otherwise replay
+            # its first draws, and the next trial would repeat trial 0's parameters.
+            asked = len(study.get_trials(deepcopy=False))
+            if asked:
+                study.sampler = optuna.samplers.TPESampler(seed=sampler_seed(self.run.seed, asked))
             stored = study.user_attrs.get("settings")
         except Exception as e:  # noqa: BLE001 - SQLAlchemy's and Optuna's errors of a damaged file
             reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
@@ -284,15 +323,59 @@ class Tuning:
         return self.out
 
 
+OPTUNA_TABLES = {"studies", "trials", "version_info"}
+"""tables every Optuna RDB storage has"""
+
+
+def check_study_file(path: Path, study_name: str) -> None:
+    """Refuse (before Optuna opens it, which would write its tables into any SQLite file) a file
+    that is empty, not SQLite, SQLite of another program, or an Optuna storage without this
+    study."""
+    import sqlite3
+
+    what = f"{path} is not a {study_name} study of `harness tune`"
+    if path.stat().st_size == 0:
+        raise HarnessError(f"{what}: it is empty; move it away, or start the study in another --storage")
+    try:
+        with contextlib.closing(sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)) as db:
+            tables = {row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            names = ({row[0] for row in db.execute("SELECT study_name FROM studies")}
+                     if tables >= OPTUNA_TABLES else set())
+    except sqlite3.Error as e:
+        raise HarnessError(f"{path} is not a readable Optuna study ({e})") from e
+    if not tables >= OPTUNA_TABLES:
+        shown_tables = ", ".join(sorted(tables)[:5]) or "none"
+        raise HarnessError(f"{what}: it is an SQLite database of something else (tables: {shown_tables}); "
+                           "nothing was changed")
+    if study_name not in names:
+        raise HarnessError(f"{what}: it holds no study named {study_name!r} "
+                           f"({', '.join(sorted(names)[:5]) or 'no study'}); nothing was changed")
+
+
+def sampler_seed(seed: int, asked: int) -> int:
+    """The sampler's seed for a study that has ``asked`` trials: ``seed`` itself for a new
+    study, else a seed of its own for each restart point (never the first draws again)."""
+    import numpy as np
+
+    return seed if asked == 0 else int(np.random.SeedSequence([seed, asked]).generate_state(1)[0])
+
+
 def _short(params: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
 
 
 def tune(options: TuneOptions) -> int:
+    tuning = Tuning(options)
+    try:
+        return _tune(tuning, options)
+    finally:
+        tuning.close()
+
+
+def _tune(tuning: Tuning, options: TuneOptions) -> int:
     import optuna
     from optuna.trial import TrialState
 
-    tuning = Tuning(options)
     study = tuning.study(options.resume)
     finished = (TrialState.COMPLETE, TrialState.PRUNED)
     runs = len(tuning.runs)
@@ -330,10 +413,11 @@ def tune(options: TuneOptions) -> int:
                 run_one(trial, resumed=True)
             while len(study.get_trials(deepcopy=False, states=finished)) < options.trials:
                 run_one(study.ask(), resumed=False)
-    except KeyboardInterrupt:
-        print(f"\ninterrupted; continue with: harness tune {tuning.space.name} --task {options.task} --resume "
-              f"--storage {options.storage} (and the same options)", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # a trial's Trainer saved its run first (trainer.Interrupted)
+        saved = f"{e.saved()}; " if hasattr(e, "saved") else ""
+        print(f"\n{saved}interrupted; continue with: harness tune {tuning.space.name} --task {options.task} "
+              f"--resume --storage {options.storage} (and the same options)", file=sys.stderr)
+        return getattr(e, "exit_code", 130)
     path = tuning.write_best(study)
     if path is None:
         print("no trial finished unpruned: nothing to write", file=sys.stderr)

@@ -94,3 +94,93 @@ def test_a_signalled_run_saves_its_step_says_how_to_resume_and_resumes_bit_ident
         a = torch.load(out / "actor.pt", weights_only=True)
         b = torch.load(tmp_path / "whole" / "actor.pt", weights_only=True)
         assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+# ---------------------------------------------------------------------- harness tune: the study
+def tune_args(storage: Path, demos_dir: Path, *extra: str) -> list[str]:
+    return ["tune", "lambda", "--task", "Hopper-v5", "--storage", str(storage), "--demos-dir", str(demos_dir),
+            "--budget", "paper", "--steps", "400", "--eval-every", "200", "--eval-episodes", "1", "--threads", "1",
+            *extra]
+
+
+def test_a_second_tuner_of_a_running_study_is_refused_before_it_touches_it(capsys, tmp_path, demos_dir):
+    import optuna
+
+    from harness.tune import TuneOptions, Tuning
+
+    storage = tmp_path / "results"
+    first = Tuning(TuneOptions(task="Hopper-v5", storage=str(storage), budget="paper", steps=400, eval_every=200,
+                               eval_episodes=1, threads=1, demos_dir=str(demos_dir)))
+    study = first.study(resume=False)
+    running = study.ask()  # the first tuner's trial in progress
+    first.space.suggest(running, first.run.steps)
+    try:
+        refused(capsys, tune_args(storage, demos_dir, "--resume"), [storage],
+                f"study directory {first.dir} is in use by process {os.getpid()}")
+        states = [t.state.name for t in optuna.load_study(study_name="lambda", storage=first.storage_url).trials]
+        assert states == ["RUNNING"], "the first tuner's trial was left alone"
+    finally:
+        first.close()
+    assert not (first.dir / "trials").exists()
+
+
+def test_a_restarted_study_draws_new_parameters_instead_of_replaying_trial_0(tmp_path):
+    import optuna
+
+    from harness.tune import TuneOptions, Tuning
+
+    options = TuneOptions(task="Hopper-v5", storage=str(tmp_path), budget="paper", steps=400)
+    tuning = Tuning(options)
+    study = tuning.study(resume=False)
+    first = study.ask()
+    params_0 = tuning.space.suggest(first, tuning.run.steps)
+    study.tell(first, 0.5)
+    killed = study.ask()  # running when the tuner was killed (kill -9): continued, not re-drawn
+    params_1 = tuning.space.suggest(killed, tuning.run.steps)
+    tuning.close()
+    # the premise: the study's seeded sampler, started again, draws trial 0's parameters first
+    replay = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=options.seed))
+    assert Tuning(options).space.suggest(replay.ask(), tuning.run.steps) == params_0
+
+    again = Tuning(options)
+    study = again.study(resume=True)
+    (continued,) = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    assert again.space.suggest(optuna.Trial(study, again.trial_id(continued.number)), again.run.steps) == params_1
+    params_2 = again.space.suggest(study.ask(), again.run.steps)
+    assert params_2 != params_0 and params_2 != params_1
+    again.close()
+    # and a second restart draws others again
+    third = Tuning(options)
+    params_3 = third.space.suggest(third.study(resume=True).ask(), third.run.steps)
+    assert params_3 not in (params_0, params_1, params_2)
+    third.close()
+
+
+@pytest.mark.parametrize("content", ["empty", "foreign", "other study"])
+def test_tune_resume_refuses_a_file_that_is_not_its_study(capsys, tmp_path, demos_dir, content):
+    import sqlite3
+
+    import optuna
+
+    study_dir = tmp_path / "results" / "tune_lambda_Hopper-v5"
+    study_dir.mkdir(parents=True)
+    db = study_dir / "optuna.db"
+    if content == "empty":
+        db.touch()
+        needle = "it is empty"
+    elif content == "foreign":
+        with sqlite3.connect(db) as conn:
+            conn.execute("CREATE TABLE notes (text TEXT)")
+        needle = "an SQLite database of something else (tables: notes)"
+    else:
+        optuna.create_study(study_name="ratio", storage=f"sqlite:///{db}")
+        needle = "it holds no study named 'lambda' (ratio)"
+    refused(capsys, tune_args(tmp_path / "results", demos_dir, "--resume"), [tmp_path],
+            f"{db} is not a lambda study of `harness tune`", needle)
+
+
+@pytest.mark.parametrize("option", ["--eval-every", "--eval-episodes", "--threads", "--steps"])
+def test_tune_refuses_zero_as_run_does_instead_of_taking_the_default(capsys, tmp_path, demos_dir, option):
+    args = tune_args(tmp_path / "results", demos_dir)
+    args[args.index(option) + 1] = "0"
+    refused(capsys, args, [tmp_path], f"{option} must be at least 1, got 0")
