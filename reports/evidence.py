@@ -7,11 +7,12 @@ Reads run directories (any folder under ``evidence/`` holding ``config.yaml`` an
 of the paper authors' own code (``evidence/reference/``), and writes:
 
 - **ours against the authors' code** (Hopper-v5, expert demos, our default A-SILfD in float32):
-  each run's mean evaluation return over fixed step windows, the two groups' means with a 95%
-  bootstrap interval of their difference, a two-sided Mann-Whitney U test, and P(ours > theirs);
+  each run's mean evaluation return over fixed step windows, the two groups' means with Welch's
+  95% t-interval of their difference, a two-sided Mann-Whitney U test, and P(ours > theirs); again
+  without the authors' hand-noted runs (``fully_logged``);
 - **bf16 against fp32** (our A-SILfD, one block per task): the same window statistics per
-  precision, and IQM / mean of the normalised return over the last window with stratified-bootstrap
-  intervals (``reports.stats``);
+  precision, and the mean normalised return over the last window with its t-interval and every
+  run's value;
 - **every method on Hopper-v5** (``evidence/baselines/``, beside our float32 A-SILfD of
   ``evidence/check/``, seeds 10, 20, 30): each method's window means and IQM / mean of the
   normalised return over the last window; a method is a run directory's name before its task
@@ -19,15 +20,19 @@ of the paper authors' own code (``evidence/reference/``), and writes:
   ``--set`` gets its own row;
 - **the fidelity sweep** (``evidence/fidelity/``, a sweep directory as ``harness sweep fidelity``
   writes it, one committed trial at a time), per task: each method's normalised return at 50k
-  and 100k (IQM and mean with stratified-bootstrap 95% intervals), the steps after which its
-  seed-mean curve stays above 1000 / 2000 / 3000 (Table 1's smoothing and rule), the IQM / mean
+  and 100k (mean with its 95% t-interval and every seed's value), the steps after which its
+  seed-mean curve, and each seed's own, stays above 1000 / 2000 / 3000 (Table 1's smoothing and rule), the IQM / mean
   curves every 10k, and for each of the paper's orderings (A-SILfD > REDQ-LfD > REDQ-BC > REDQ)
   P(A > B) on the runs' average normalised return with its interval and a verdict; the
   paper-text variant (``evidence/fidelity_paper_text/``) against the default on the steps both ran;
   fidelity trials rerun in another precision (``evidence/fidelity_precision/``, run directories)
   under their trials: pre-trained return, largest mean Q, final and average normalised return;
-- the learning curves behind all of them (mean and 95% bootstrap interval across runs at each
-  grid step).
+- the learning curves behind all of them (mean and 95% t-interval across runs at each grid step).
+
+With three runs a percentile bootstrap's "95%" interval is about [lowest run, highest run] and
+covers far less than 95%, so the tables give Student-t intervals and every run's value (t assumes
+roughly normal scores; with so few runs nothing assumption-free can do better). Verdicts on the
+paper's orderings name the smallest p their rank test can reach and how many orderings were tested.
 
 Every number comes from the files; nothing is typed in. Grid steps: each evaluation sits at the
 grid step that scheduled it (``reports.load.grid_step``); the authors' code evaluated on its own
@@ -55,7 +60,7 @@ from reports import stats
 from reports.load import FINISHED, PRETRAINED, Q_MEAN, RETURN, SweepResults, load_sweep, ordered
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.runs import load_runs as load_run_dirs
-from reports.stats import REPS, interval_estimate, iqm_of, mean_of, probability_of_improvement
+from reports.stats import probability_of_improvement, smallest_p, t_interval, welch_interval
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
 WINDOWS = ((10_000, 20_000), (20_000, 31_100))
@@ -63,7 +68,8 @@ WINDOWS = ((10_000, 20_000), (20_000, 31_100))
 ends at 31.1k so that it holds the authors' last evaluations (30.1k and 31.0k), as the
 reference README's figures do; ours end at 30k"""
 GRID = 2000
-REFERENCE_FILE = "reference/authors_code_hopper_v5_expert.csv"
+REFERENCE = "reference"
+"""runs of the authors' code made by the project's maintainers (provenance in its README)"""
 AUTHORS_RUNS = "authors_runs"
 PRECISION_RERUNS = "fidelity_precision"
 DEFAULT_GAMMA = 0.99
@@ -104,9 +110,9 @@ def load_runs(root: Path) -> pd.DataFrame:
 
 
 def load_reference(root: Path) -> pd.DataFrame:
-    """The authors' code: the steering repository's runs (``REFERENCE_FILE``) and every finished
-    run of their code made here (``AUTHORS_RUNS/*.csv``, written by ``evidence/authors_runs/run.py``)."""
-    files = [root / REFERENCE_FILE, *sorted((root / AUTHORS_RUNS).glob("*.csv"))]
+    """The authors' code: the maintainers' runs (``REFERENCE/*.csv``) and every finished run of
+    their code in ``AUTHORS_RUNS/*.csv`` (written by ``evidence/authors_runs/run.py``)."""
+    files = [*sorted((root / REFERENCE).glob("*.csv")), *sorted((root / AUTHORS_RUNS).glob("*.csv"))]
     frames = [pd.read_csv(f).assign(origin=str(f.relative_to(root))) for f in files]
     names = [set(frame["run"]) for frame in frames]
     if sum(map(len, names)) != len(set().union(*names)):
@@ -127,18 +133,11 @@ def window_means(frame: pd.DataFrame, lo: int, hi: int) -> pd.Series:
     return inside.groupby("run")["return"].mean()
 
 
-def mean_difference(resampled: Sequence[np.ndarray]) -> np.ndarray:
-    """mean(a) − mean(b) of each resample of the two groups ``[a, b]``."""
-    a, b = resampled
-    return a.mean(axis=1) - b.mean(axis=1)
-
-
-def compare(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int = 0) -> dict[str, float]:
-    """Group a against group b: means, the bootstrap 95% interval of mean(a) − mean(b) (runs
-    resampled within each group: ``reports.stats``' stratified bootstrap with the groups as
-    strata), the two-sided Mann-Whitney U p-value and P(a > b)."""
+def compare(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """Group a against group b: means, Welch's 95% t-interval of mean(a) − mean(b), the two-sided
+    Mann-Whitney U p-value and P(a > b) with its bootstrap interval."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    diff, lo, hi = interval_estimate([a, b], mean_difference, reps=reps, seed=seed)
+    diff, lo, hi = welch_interval(a, b)
     p_improve, p_lo, p_hi = probability_of_improvement([a], [b])
     return {"n_a": len(a), "n_b": len(b), "mean_a": a.mean(), "mean_b": b.mean(),
             "diff": diff, "diff_lo": lo, "diff_hi": hi,
@@ -146,14 +145,14 @@ def compare(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int = 0) -> 
             "p_improve": p_improve, "p_improve_lo": p_lo, "p_improve_hi": p_hi}
 
 
-def curve(frame: pd.DataFrame, reps: int = REPS, seed: int = 0) -> pd.DataFrame:
-    """Mean evaluation return across runs at each grid step, with a bootstrap 95% interval
-    (``reports.stats.interval_estimate``). A run with several points in one grid cell contributes
+def curve(frame: pd.DataFrame) -> pd.DataFrame:
+    """Mean evaluation return across runs at each grid step, with its 95% t-interval
+    (``reports.stats.t_interval``). A run with several points in one grid cell contributes
     their mean."""
     binned = frame.assign(x=(frame["step"] // GRID) * GRID).groupby(["x", "run"])["return"].mean()
     rows = []
     for x, values in binned.groupby(level="x"):
-        mean, lo, hi = interval_estimate([values.to_numpy()], mean_of, reps=reps, seed=seed)
+        mean, lo, hi = t_interval(values.to_numpy())
         rows.append({"x": int(x), "runs": len(values), "mean": mean, "lo": lo, "hi": hi})
     return pd.DataFrame(rows)
 
@@ -193,7 +192,7 @@ def comparison_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
         lines.append(f"- {window(lo, hi)}: {name_a} " + " / ".join(fmt(v) for v in ma)
                      + f" (mean {fmt(ma.mean())}); {name_b} " + " / ".join(fmt(v) for v in mb)
                      + f" (mean {fmt(mb.mean())})")
-    lines += ["", f"| window | runs {name_a} / {name_b} | mean {name_a} | mean {name_b} | difference [95% CI] "
+    lines += ["", f"| window | runs {name_a} / {name_b} | mean {name_a} | mean {name_b} | difference [95% Welch t] "
               f"| Mann-Whitney p | P({name_a} > {name_b}) [95% CI] |", "|---|---|---|---|---|---|---|"]
     for lo, hi, ma, mb, c in comparisons:
         if c is None:
@@ -212,7 +211,7 @@ def curve_table(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
         return []
     curves = [(name, curve(frame).set_index("x")) for name, frame in groups]
     steps = sorted(set().union(*(c.index for _, c in curves)))
-    lines = ["| step | " + " | ".join(f"{name} mean [95% CI] (runs)" for name, _ in curves) + " |",
+    lines = ["| step | " + " | ".join(f"{name} mean [95% t] (runs)" for name, _ in curves) + " |",
              "|---|" + "---|" * len(curves)]
     for x in steps:
         cells = []
@@ -238,15 +237,12 @@ def precision_block(runs: pd.DataFrame, task: str, level: str = "###") -> list[s
     basic = TASKS[task].basic_reward
     lo, hi = WINDOWS[-1]
     lines = [f"{level} {task}", "", *comparison_table([("bf16", bf16), ("fp32", fp32)]), "",
-             f"Normalised return (÷ basic reward {basic:g}) averaged over {window(lo, hi)}, "
-             "stratified bootstrap over runs:", "",
-             "| precision | runs | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|"]
+             f"Normalised return (÷ basic reward {basic:g}) averaged over {window(lo, hi)}: the runs' mean "
+             f"with its 95% t-interval, then each run's ({SMALL_SAMPLE_NOTE}):", "",
+             "| precision | runs | mean [95% t] (per run) |", "|---|---|---|"]
     for name, frame in (("fp32", fp32), ("bf16", bf16)):
-        scores = normalised_scores(frame, task)
-        iqm = interval_estimate(scores, iqm_of)
-        mean = interval_estimate(scores, mean_of)
-        lines.append(f"| {name} | {len(scores[0])} | {iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}] | "
-                     f"{mean[0]:.3f} [{mean[1]:.3f}, {mean[2]:.3f}] |")
+        (scores,) = normalised_scores(frame, task)
+        lines.append(f"| {name} | {len(scores)} | {mean_cell(scores)} |")
     return [*lines, "", *curve_table([("bf16", bf16), ("fp32", fp32)]), ""]
 
 
@@ -305,9 +301,9 @@ def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, extra
         lines.append(f"| {seed} | " + "".join(f"{c} | " for c in cells) + f"{first_difference(mine, other)} | "
                      f"{fmt(a.iloc[0])} | {fmt(b.iloc[0])} | {fmt(diffs[-1])} |")
     if len(diffs) >= 2:
-        mean, d_lo, d_hi = interval_estimate([np.asarray(diffs)], mean_of)
+        mean, d_lo, d_hi = t_interval(diffs)
         lines += ["", f"Mean paired difference ({name} − {baseline}) over {len(diffs)} seeds: {fmt(mean)} "
-                  f"[{fmt(d_lo)}, {fmt(d_hi)}] (bootstrap over seeds)."]
+                  f"[{fmt(d_lo)}, {fmt(d_hi)}] (95% t-interval over seeds)."]
     return [*lines, ""]
 
 
@@ -345,11 +341,12 @@ def methods_block(frame: pd.DataFrame, task: str = "Hopper-v5") -> list[str]:
         return ["Not run yet: no finished run in `evidence/baselines/`.", ""]
     lo, hi = WINDOWS[-1]
     lines = [f"Normalised return = mean evaluation return over {window(lo, hi)} ÷ the basic reward "
-             f"{TASKS[task].basic_reward:g}; IQM and mean over runs with stratified-bootstrap 95% intervals.", "",
+             f"{TASKS[task].basic_reward:g}: the runs' mean with its 95% t-interval, then each run's "
+             f"({SMALL_SAMPLE_NOTE}).", "",
              "After pre-training: the return of the policy an offline phase produced, before its first online step "
              "(logged by runs since `pretrain/eval_return` exists; – where a run predates it or has no offline phase).",
              "", f"| method | seeds | after pre-training per run | {window(*WINDOWS[0])} per run | "
-             f"{window(lo, hi)} per run | IQM [95% CI] | mean [95% CI] |", "|---|---|---|---|---|---|---|"]
+             f"{window(lo, hi)} per run | normalised: mean [95% t] (per run) |", "|---|---|---|---|---|---|"]
     order = ["asilfd", *sorted(set(frame["method"]) - {"asilfd"})]
     for name in order:
         runs = frame[frame["method"] == name]
@@ -359,10 +356,11 @@ def methods_block(frame: pd.DataFrame, task: str = "Hopper-v5") -> list[str]:
         pretrained = runs.groupby("run")["pretrained"].first()
         lines.append(f"| {name} | {seeds} | {' / '.join(fmt(v) for v in pretrained)} | "
                      f"{' / '.join(fmt(v) for v in early)} | {' / '.join(fmt(v) for v in late)} | "
-                     f"{estimate_cell(scores, iqm_of)} | {estimate_cell(scores, mean_of)} |")
+                     f"{mean_cell(scores)} |")
     return [*lines, "", *curve_table([(name, frame[frame["method"] == name]) for name in order]), ""]
 
 
+FIDELITY_TASKS = ("Hopper-v5", "Walker2d-v5")
 PAPER_ORDERING = ("asilfd", "redq_lfd", "redq_bc", "redq")
 """the paper's claimed ranking (Figure 4, Table 1), best first"""
 THRESHOLDS = (1000, 2000, 3000)
@@ -375,15 +373,20 @@ def for_task(results: SweepResults, task: str) -> SweepResults:
                    evals=results.evals[results.evals["task"] == task])
 
 
-def estimate_cell(values: np.ndarray, statistic) -> str:
-    """``statistic`` with its bootstrap interval; one run has none to give."""
+def mean_cell(values: np.ndarray) -> str:
+    """The runs' mean with its 95% t-interval, then each run's value; one run has no interval."""
     if len(values) == 0:
         return "–"
+    per_run = " / ".join(f"{float(v):.3f}" for v in values)
     if len(values) == 1:
-        return f"{float(values[0]):.3f} (1 run)"
-    point, lo, hi = interval_estimate([values], statistic)
-    return f"{point:.3f} [{lo:.3f}, {hi:.3f}]"
+        return f"{per_run} (1 run)"
+    mean, lo, hi = t_interval(values)
+    return f"{mean:.3f} [{lo:.3f}, {hi:.3f}] ({per_run})"
 
+
+SMALL_SAMPLE_NOTE = ("with three runs a percentile bootstrap's interval is about [lowest run, highest run] and covers "
+                     "far less than 95%, and the IQM of three runs is their mean")
+"""why the tables give a t-interval and every run's value rather than bootstrap intervals and an IQM"""
 
 ORDERING_P = 0.05
 """one-sided rank-test level an ordering must also pass: with 3 runs a side only complete
@@ -515,6 +518,28 @@ def committed_report_block(results: SweepResults) -> list[str]:
             f"![Learning curves of the fidelity sweep]({folder.as_posix()}/{CURVES_FIGURE}.png)", ""]
 
 
+def surpass_steps(evals: pd.DataFrame, threshold: float) -> str:
+    curve = seed_mean_curve(evals)
+    return format_steps(surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), threshold))
+
+
+def surpass_cell(evals: pd.DataFrame, trial_ids: pd.Series, threshold: float) -> str:
+    """Table 1's surpass step of the seed mean, then of each seed's own curve."""
+    mean = surpass_steps(evals[evals["trial_id"].isin(trial_ids)], threshold)
+    if len(trial_ids) == 1:
+        return mean
+    per_seed = " / ".join(surpass_steps(evals[evals["trial_id"] == t], threshold) for t in trial_ids)
+    return f"{mean} ({per_seed})"
+
+
+def orderings_note(tested: int) -> str:
+    """How many orderings a section tests, and what their verdicts can and cannot say."""
+    return (f"{tested} orderings are tested here, each at p ≤ {ORDERING_P} without a correction for testing "
+            f"several: were none of them true, about {tested * ORDERING_P:.1f} would still \"hold\" by chance. The "
+            "smallest p column is the smallest one-sided p the exact test can give with these numbers of runs "
+            "(3 against 3: 0.05), so \"holds\" at 3 runs a side means complete separation, the most 3 runs can show.")
+
+
 def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     """One task of the fidelity sweep: checkpoints, thresholds, orderings, curves."""
     mine = for_task(results, task)
@@ -525,11 +550,12 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
     methods = ordered(done["method"].unique(), PAPER_ORDERING)
     basic = TASKS[task].basic_reward
     gamma = float(done["params"].iloc[0].get("gamma", DEFAULT_GAMMA))
-    head = " | ".join(f"{c // 1000}k IQM | {c // 1000}k mean" for c in CHECKPOINTS)
+    head = " | ".join(f"{c // 1000}k: mean [95% t] (per seed)" for c in CHECKPOINTS)
     lines = [f"### {task}", "",
              f"Normalised return = evaluation return ÷ the basic reward {basic:g}; steps: the step after which the "
              "seed-mean curve (trailing mean of 5 evaluations) stays above the threshold to the end of the "
-             "run (`reports.table1`, Table 1's rule); \"No\" = never within the budget.", "",
+             "run (`reports.table1`, Table 1's rule), then the same rule on each seed's own curve; \"No\" = "
+             "never within the budget.", "",
              "After pre-training: the return of the policy the offline phase produced (BC for redq_bc, offline "
              "TD on the demos for redq_lfd), before its first online step; – for a method without one.", "",
              "Largest mean Q: the critics' mean Q on their training batches, averaged between two evaluations "
@@ -538,7 +564,7 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
              "above that overestimate.", "",
              f"| method | finished runs (seeds) | after pre-training per run | largest mean Q per run | {head} | "
              + " | ".join(f"steps to {t}" for t in THRESHOLDS) + " |",
-             "|---|---|---|---|" + "---|" * (2 * len(CHECKPOINTS) + len(THRESHOLDS))]
+             "|---|---|---|---|" + "---|" * (len(CHECKPOINTS) + len(THRESHOLDS))]
     for method in methods:
         runs = done[done["method"] == method].sort_values("seed")
         ids, seeds = runs["trial_id"], ", ".join(map(str, runs["seed"]))
@@ -546,10 +572,8 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
         for c in CHECKPOINTS:
             values = np.array([curves[t].get(c, np.nan) for t in ids], float)
             values = values[np.isfinite(values)]
-            cells += [estimate_cell(values, iqm_of), estimate_cell(values, mean_of)]
-        mean_curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
-        cells += [format_steps(surpass_step(mean_curve["x"].to_numpy(), mean_curve["mean"].to_numpy(), t))
-                  for t in THRESHOLDS]
+            cells.append(mean_cell(values))
+        cells += [surpass_cell(mine.evals, ids, t) for t in THRESHOLDS]
         pretrained, peak_q = (" / ".join(fmt(v) for v in runs[c]) for c in ("pretrained_return", "largest_q_mean"))
         lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
     scores = stats.run_scores(mine)
@@ -558,15 +582,17 @@ def fidelity_task_block(results: SweepResults, task: str) -> list[str]:
               f"\"holds\" when the interval is above 0.5 and a one-sided Mann-Whitney test gives p ≤ {ORDERING_P} "
               "(with 3 runs a side: only when every run of A beats every run of B), \"reversed\" the same the "
               "other way, else \"not resolved\".", "",
-              "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | p (A > B) | verdict |",
-              "|---|---|---|---|---|---|---|"]
+              orderings_note(len(PAPER_PAIRS) * len(FIDELITY_TASKS)), "",
+              "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | p (A > B) | smallest p | verdict |",
+              "|---|---|---|---|---|---|---|---|"]
     for o in paper_orderings(scores):
         if not o.ran:
-            lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | | | | | not run yet |")
+            lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | | | | | | not run yet |")
             continue
         p, lo, hi = o.probability
         lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | {o.scores_a.mean():.3f} | "
-                     f"{o.scores_b.mean():.3f} | {p:.2f} [{lo:.2f}, {hi:.2f}] | {o.p_greater:.2f} | {o.verdict} |")
+                     f"{o.scores_b.mean():.3f} | {p:.2f} [{lo:.2f}, {hi:.2f}] | {o.p_greater:.2f} | "
+                     f"{smallest_p(len(o.scores_a), len(o.scores_b)):.2f} | {o.verdict} |")
     table = stats.curve_table(mine)
     table = table[table["x"] % CURVE_EVERY == 0]
     if not table.empty:
@@ -632,13 +658,35 @@ def optional_sweep(path: Path) -> SweepResults | None:
         return None  # committed but no evaluation yet
 
 
+def fully_logged(reference: pd.DataFrame) -> pd.DataFrame:
+    """The runs with every evaluation logged: the first within one grid step of the start and no
+    gap above two (a run of a few hand-noted points, such as the reference's ``s10a``, is not)."""
+    def logged(run: pd.DataFrame) -> bool:
+        steps = np.sort(run["step"].to_numpy())
+        return steps[0] <= GRID and (len(steps) == 1 or np.diff(steps).max() <= 2 * GRID)
+
+    keep = [name for name, run in reference.groupby("run") if logged(run)]
+    return reference[reference["run"].isin(keep)]
+
+
 def theirs_text(reference: pd.DataFrame) -> str:
-    made_here = sorted(set(reference.loc[reference["origin"] != REFERENCE_FILE, "run"]))
+    made_here = sorted(set(reference.loc[~reference["origin"].str.startswith(f"{REFERENCE}/"), "run"]))
     text = "the runs of `evidence/reference/` (provenance there)"
     if made_here:
-        text += (f" and {len(made_here)} of their code made here ({', '.join(made_here)}: "
+        text += (f" and {len(made_here)} made with `evidence/authors_runs/run.py` ({', '.join(made_here)}: "
                  "`evidence/authors_runs/`, provenance there)")
     return text
+
+
+def hand_noted_block(ours: pd.DataFrame, reference: pd.DataFrame) -> list[str]:
+    """The same comparison with the authors' fully logged runs only, where some were hand-noted."""
+    logged = fully_logged(reference)
+    noted = sorted(set(reference["run"]) - set(logged["run"]))
+    if not noted:
+        return []
+    return [f"Without the hand-noted run{'s' * (len(noted) > 1)} {', '.join(noted)} (a few evaluations written down, "
+            "not every one logged): the authors' fully logged runs only.", "",
+            *comparison_table([("ours", ours), ("authors, fully logged", logged)]), ""]
 
 
 def comparable(runs: pd.DataFrame) -> pd.DataFrame:
@@ -652,9 +700,11 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
     """What reproduces and what does not: one line per claim, computed from the sections below."""
     lines = ["## What reproduces and what does not, so far", "",
              "Each line is computed from the section it names; \"not resolved\" means the runs so far cannot tell.", ""]
-    if not ours.empty and not reference.empty:
+    for theirs, which in ((reference, ""), (fully_logged(reference), " fully logged")):
+        if ours.empty or theirs.empty or (which and len(theirs) == len(reference)):
+            continue
         parts, beyond = [], []
-        for lo, hi, _, _, c in window_comparisons(ours, reference):
+        for lo, hi, _, _, c in window_comparisons(ours, theirs):
             if c is None:
                 continue
             if (c["diff_hi"] < 0 or c["diff_lo"] > 0) and c["p_mannwhitney"] <= ORDERING_P:
@@ -663,7 +713,7 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
                          f"{fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}], p {c['p_mannwhitney']:.2f})")
         if parts:
             lines.append(f"- **Our A-SILfD against the authors' code** (Hopper-v5, 30k, {ours['run'].nunique()} runs "
-                         f"against {reference['run'].nunique()}): ours averages " + "; ".join(parts) + ". "
+                         f"against their {theirs['run'].nunique()}{which}): ours averages " + "; ".join(parts) + ". "
                          + (f"Beyond noise (an interval excluding 0 and a rank test at p ≤ {ORDERING_P}): ours "
                             + ", ".join(beyond) + "."
                             if beyond else "Not separated from the noise of the runs: no window has both an "
@@ -679,7 +729,7 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
                      + "; ".join(f"A-SILfD > X {v} for {', '.join(names)}" for v, names in groups.items() if names)
                      + "." + (f" Above A-SILfD on average, the opposite of Figure 4 (see the verdicts above for "
                               f"whether beyond noise): {', '.join(above)}." if above else ""))
-    for task in ("Hopper-v5", "Walker2d-v5"):
+    for task in FIDELITY_TASKS:
         if fidelity is None:
             break
         mine = for_task(fidelity, task)
@@ -697,21 +747,29 @@ def summary_block(ours: pd.DataFrame, reference: pd.DataFrame, figure4: pd.DataF
             paper = ("not in Table 1" if not in_paper else "never" if paper_step is None
                      else f"at {format_steps(paper_step)}")
             checkable = paper_step is None or paper_step <= budget
-            ours_text = "never" if ours_step is None else f"from {format_steps(ours_step)}"
+            per_seed = " / ".join(surpass_steps(mine.evals[mine.evals["trial_id"] == t], TASKS[task].basic_reward)
+                                  for t in ids)
+            ours_text = f"{'never' if ours_step is None else f'from {format_steps(ours_step)}'} (per seed {per_seed})"
             claims.append(f"{method} ({runs_text(len(ids))}): paper {paper}, ours {ours_text}"
                           + ("" if checkable or ours_step is not None else " (the paper's step is beyond the budget)"))
         verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in paper_orderings(stats.run_scores(mine)))
         lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** (fidelity sweep; surpassing the basic reward "
-                     f"{TASKS[task].basic_reward:g}): " + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
+                     f"{TASKS[task].basic_reward:g}; ours: the seed mean, then each seed's own curve, No = never): "
+                     + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
     if paper_text is not None and fidelity is not None:
         horizon, groups = paper_text_groups(fidelity, paper_text)
-        lo = horizon - 20_000
-        b, a = (trial_window_means(evals, lo, horizon).to_numpy() for _, evals in groups)
-        if len(a) and len(b):
-            o = Ordering("paper text", "default", a, b)
-            lines.append(f"- **The paper-text configuration** (Hopper-v5, {window(lo, horizon)}): "
-                         f"{fmt(a.mean())} ({runs_text(len(a))}) against the default's {fmt(b.mean())} "
-                         f"({runs_text(len(b))}); paper text > default: {o.verdict}.")
+        parts = []
+        for lo in range(0, horizon, 20_000):
+            hi = min(lo + 20_000, horizon)
+            b, a = (trial_window_means(evals, lo, hi).to_numpy() for _, evals in groups)
+            if len(a) and len(b):
+                o = Ordering("paper text", "default", a, b)
+                parts.append(f"{window(lo, hi)} {fmt(a.mean())} ({runs_text(len(a))}) against {fmt(b.mean())} "
+                             f"({runs_text(len(b))}), p {o.p_greater:.2f}: {o.verdict}")
+        if parts:
+            lines.append("- **The paper-text configuration against the default** (Hopper-v5, paper text > default, "
+                         "mean evaluation return per window; no window was fixed before these runs, and the "
+                         "last was the one first reported): " + "; ".join(parts) + ".")
     return [*lines, ""]
 
 
@@ -731,8 +789,9 @@ def render(root: Path) -> str:
              "Ours: `harness run --algo asilfd --task Hopper-v5 --demos expert --steps 30000 --threads 1 "
              f"--precision fp32` (defaults otherwise), seeds {seeds}. "
              f"Theirs: {theirs_text(reference)}. Each run's mean evaluation return "
-             "over a window of steps:", "",
+             "over a window of steps (the windows of the reference's README, fixed before these comparisons):", "",
              *comparison_table([("ours", ours), ("authors", reference)]), "",
+             *hand_noted_block(ours, reference),
              *curve_table([("ours", ours), ("authors", reference)]), "",
              "What the gap is not: the update rule or the data it is served. On the same weights, batches and "
              "random draws our update and the authors' agree to float32 rounding (`evidence/authors_update/`, "
@@ -787,13 +846,14 @@ def render(root: Path) -> str:
               "",
               *methods_block(figure4)]
     lines += ["## Fidelity sweep: A-SILfD and the REDQ family at 100k steps (`sweeps/fidelity.yaml`)", "",
-              "Hopper-v5 and Walker2d-v5, expert demos, seeds 10, 20, 30, 10 evaluation episodes every 2000 steps; "
+              "Hopper-v5 and Walker2d-v5, expert demos, seeds 10, 20, 30, 10 evaluation episodes every 2000 steps "
+              "(the authors' code's cadence; the paper states none); "
               "run in chunks of whole trials and committed trial by trial (`evidence/README.md`).", ""]
     if fidelity is None:
         lines += ["No trial of the fidelity sweep has been committed yet.", ""]
     else:
         lines += [*precision_note(fidelity), *committed_report_block(fidelity)]
-        for task in ("Hopper-v5", "Walker2d-v5"):
+        for task in FIDELITY_TASKS:
             lines += fidelity_task_block(fidelity, task)
         lines += precision_rerun_block(fidelity, root / PRECISION_RERUNS)
     lines += ["## The paper-text configuration of A-SILfD (`sweeps/fidelity_paper_text.yaml`)", "",

@@ -35,9 +35,11 @@ weighs the same here.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from math import comb
 
 import numpy as np
 import pandas as pd
+from scipy.stats import t as student_t
 from scipy.stats import trim_mean
 
 from harness.tasks import TASKS
@@ -116,6 +118,45 @@ def interval_curve(strata: Sequence[np.ndarray], statistic: Callable[[Sequence[n
         out[0, t] = statistic([s[None, :] for s in at_t])[0]
         out[1:, t] = np.percentile(boot, [tail, 100 - tail])
     return out[0], out[1], out[2]
+
+
+# ---------------------------------------------------------------------- a handful of runs
+def t_interval(values: Sequence[float], level: float = LEVEL) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of the runs with its Student-t interval (n − 1 degrees of freedom).
+
+    With a handful of runs a percentile bootstrap's interval is about [lowest run, highest run]
+    (with 3 runs, one resample in 27 is each run alone) and covers far less than its nominal
+    level; the t-interval widens as runs get fewer, at the price of assuming roughly normal scores.
+    One run has no interval (nan).
+    """
+    x = np.asarray(values, float)
+    if len(x) == 0:
+        return (np.nan, np.nan, np.nan)
+    if len(x) == 1:
+        return (float(x[0]), np.nan, np.nan)
+    half = student_t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+    return (float(x.mean()), float(x.mean() - half), float(x.mean() + half))
+
+
+def welch_interval(a: Sequence[float], b: Sequence[float], level: float = LEVEL) -> tuple[float, float, float]:
+    """(mean(a) − mean(b), low, high): Welch's t-interval of the difference (unequal variances,
+    Welch–Satterthwaite degrees of freedom); nan bounds with fewer than two runs a side."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    diff = float(a.mean() - b.mean()) if len(a) and len(b) else np.nan
+    if min(len(a), len(b)) < 2:
+        return (diff, np.nan, np.nan)
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    if va + vb == 0:
+        return (diff, diff, diff)
+    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    half = student_t.ppf(0.5 + level / 2, dof) * np.sqrt(va + vb)
+    return (diff, diff - half, diff + half)
+
+
+def smallest_p(n_a: int, n_b: int) -> float:
+    """The smallest one-sided p an exact rank test of n_a runs against n_b can give: every run of one
+    group above every run of the other, 1 / C(n_a + n_b, n_a) (3 against 3: 0.05)."""
+    return 1.0 / comb(n_a + n_b, n_a)
 
 
 def profile_of(tau: float) -> Callable[[Sequence[np.ndarray]], np.ndarray]:

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.stats
 import yaml
 from scipy.stats import mannwhitneyu
 
@@ -31,11 +32,16 @@ def write_run(root: Path, name: str, seed: int, returns: list[float], precision:
     (run_dir / "status.json").write_text(json.dumps(status))
 
 
-def copy_reference(root: Path) -> None:
-    """The committed reference runs of the authors' code, into a fabricated evidence folder."""
-    shared = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE_FILE
-    (root / "reference").mkdir()
-    (root / evidence.REFERENCE_FILE).write_bytes(shared.read_bytes())
+COMMITTED_REFERENCE = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE
+FIRST_REFERENCE = "authors_code_hopper_v5_expert.csv"
+"""the first five reference runs (s10a hand-noted; the window means of its README)"""
+
+
+def copy_reference(root: Path, names: tuple[str, ...] = (FIRST_REFERENCE,)) -> None:
+    """Committed reference runs of the authors' code, into a fabricated evidence folder."""
+    (root / evidence.REFERENCE).mkdir()
+    for name in names:
+        (root / evidence.REFERENCE / name).write_bytes((COMMITTED_REFERENCE / name).read_bytes())
 
 
 def test_window_means_average_each_runs_points_inside_the_window():
@@ -59,7 +65,9 @@ def test_curve_bins_evaluations_onto_the_grid_and_averages_across_runs():
     c = evidence.curve(frame)
     assert c["x"].tolist() == [2000] and c["runs"].tolist() == [2]
     assert c["mean"].iloc[0] == 30.0  # a: mean(10, 30) = 20; b: 40
-    assert c["lo"].iloc[0] == 20.0 and c["hi"].iloc[0] == 40.0
+    # A 95% t-interval over the two runs (1 degree of freedom), not the bootstrap's [20, 40]
+    half = scipy.stats.t.ppf(0.975, 1) * np.std([20.0, 40.0], ddof=1) / np.sqrt(2)
+    assert c["lo"].iloc[0] == pytest.approx(30 - half) and c["hi"].iloc[0] == pytest.approx(30 + half)
 
 
 def test_render_reads_only_finished_runs_and_reports_both_comparisons(tmp_path):
@@ -89,7 +97,8 @@ def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd
     rows = [line for line in block.splitlines() if line.startswith("| ") and "seeds" not in line
             and "step" not in line]
     assert [row.split(" | ")[0] for row in rows[:3]] == ["| asilfd", "| dac", "| dac_abs_terminal"]
-    assert "| dac_abs_terminal | 10, 20 | – / – | 350 / 350 | 350 / 350 | 0.100 [0.100, 0.100] |" in block
+    assert ("| dac_abs_terminal | 10, 20 | – / – | 350 / 350 | 350 / 350 | 0.100 [0.100, 0.100] (0.100 / 0.100) |"
+            in block)
 
 
 def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Hopper-v5", steps: int = 100_000,
@@ -142,25 +151,30 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     assert "99999" not in block and "### Walker2d-v5\n\nNo finished trial yet." in block
     assert ("Updates in bf16 in 11 of the 12 finished trials, fp32 in `redq_bc-Hopper-v5-expert-s30` (why: "
             "`evidence/README.md`).") in block
-    # 3610 / 3500 = 1.031 at 50k and 100k, its IQM over 3600, 3610, 3620 is the middle one
-    assert "| asilfd | 3 (10, 20, 30) | – / – / – | – / – / – | 1.031 [1.029, 1.034] | 1.031 [1.029, 1.034] |" in block
+    # 3600, 3610, 3620 ÷ 3500 at 50k and 100k: mean 1.031, 95% t-interval ± t(0.975, 2) · (10 / √3) / 3500 = ± 0.007
+    cell = "1.031 [1.024, 1.039] (1.029 / 1.031 / 1.034)"
+    assert f"| asilfd | 3 (10, 20, 30) | – / – / – | – / – / – | {cell} | {cell} |" in block
     assert "| redq_bc | 3 (10, 20, 30) | 1010 / 1020 / 1030 | – / – / – |" in block  # the policy BC produced
     assert "| redq_lfd | 3 (10, 20, 30) | – / – / – | 50000 / 100000 / 150000 |" in block  # largest Q, per seed
     assert "is worth about 350 discounted (γ = 0.99)" in block  # 3500 over 1000 steps, discounted at 0.99
-    assert "| redq | 3 (10, 20, 30) |" in block and block.count("| No |") >= 3  # redq never reaches 1000
-    assert "| asilfd > redq_lfd | 3 / 3 |" in block and "1.00 [1.00, 1.00] | 0.05 | holds |" in block
+    assert "| redq | 3 (10, 20, 30) |" in block and block.count("| No (No / No / No) |") >= 3  # never 1000
+    assert "| asilfd > redq_lfd | 3 / 3 |" in block and "1.00 [1.00, 1.00] | 0.05 | 0.05 | holds |" in block
     assert "| redq_lfd > redq_bc | 3 / 3 | 0.603 | 0.603 | 0.50 [" in block  # equal levels: no verdict
     assert "not resolved" in block and "| redq_bc > redq | 3 / 3 |" in block
     assert "| asilfd > redq | 3 / 3 |" in block  # the chain's two ends
     assert "| step | asilfd | redq_lfd | redq_bc | redq |" in block  # the paper's order, best first
     assert "| 100k | 1.03 / 1.03 [" in block
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
-    assert ("**Table 1 on Hopper-v5, 100k steps** (fidelity sweep; surpassing the basic reward 3500): asilfd "
-            "(3 runs): paper at 180k, ours from 2.0k; redq_lfd (3 runs): paper at 240k, ours never (the paper's "
-            "step is beyond the budget);") in summary
-    assert "redq (3 runs): paper never, ours never. The paper's orderings: asilfd > redq_lfd: holds;" in summary
-    # 2 runs against 3: a rank test cannot call it
-    assert "against the default's 3610 (3 runs); paper text > default: not resolved." in summary
+    assert ("**Table 1 on Hopper-v5, 100k steps** (fidelity sweep; surpassing the basic reward 3500; ours: the "
+            "seed mean, then each seed's own curve, No = never): asilfd (3 runs): paper at 180k, ours from 2.0k "
+            "(per seed 2.0k / 2.0k / 2.0k); redq_lfd (3 runs): paper at 240k, ours never (per seed No / No / No) "
+            "(the paper's step is beyond the budget);") in summary
+    assert "8 orderings are tested here, each at p ≤ 0.05 without a correction" in block
+    assert ("redq (3 runs): paper never, ours never (per seed No / No / No). The paper's orderings: asilfd > "
+            "redq_lfd: holds;") in summary
+    # every 20k window of the paper text's budget, none fixed before the runs; 2 runs against 3: no verdict
+    assert "no window was fixed before these runs" in summary
+    assert "0k–20k 350 (2 runs) against 3610 (3 runs), p 1.00: not resolved; 20k–40k" in summary
     paper = text.split("## The paper-text configuration")[1]
     assert "| 0k–20k | 3600 / 3610 / 3620 (3610) | 350 / 350 (350) |" in paper
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
@@ -216,11 +230,28 @@ def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
         f"{evidence.AUTHORS_RUNS}/s40a.csv"}
     write_run(tmp_path / "check", "h_fp32_10", 10, [300.0] * 15)
     text = evidence.render(tmp_path)
-    assert "and 1 of their code made here (s40a: `evidence/authors_runs/`" in text
+    assert "and 1 made with `evidence/authors_runs/run.py` (s40a: `evidence/authors_runs/`" in text
     assert "authors 880 / 586 / 427 / 249 / 585 / 200 (mean 488)" in text  # s40a: mean(100, 300)
     (tmp_path / evidence.AUTHORS_RUNS / "again.csv").write_text("run,seed,step,eval_return\n" + rows)
     with pytest.raises(ValueError, match="name the same run"):
         evidence.load_reference(tmp_path)
+
+
+def test_every_reference_file_is_pooled_and_the_hand_noted_run_is_also_left_out(tmp_path):
+    names = tuple(sorted(p.name for p in COMMITTED_REFERENCE.glob("*.csv")))
+    assert len(names) >= 2
+    copy_reference(tmp_path, names)
+    reference = evidence.load_reference(tmp_path)
+    committed = pd.concat([pd.read_csv(COMMITTED_REFERENCE / n) for n in names])
+    assert set(reference["run"]) == set(committed["run"])
+    assert set(evidence.fully_logged(reference)["run"]) == set(committed["run"]) - {"s10a"}  # 5 points by hand
+    write_run(tmp_path / "check", "h_fp32_10", 10, [300.0] * 15)
+    write_run(tmp_path / "check", "h_fp32_20", 20, [500.0] * 15)
+    text = evidence.render(tmp_path)
+    runs = committed["run"].nunique()
+    assert f"(Hopper-v5, 30k, 2 runs against their {runs})" in text
+    assert f"(Hopper-v5, 30k, 2 runs against their {runs - 1} fully logged)" in text
+    assert "Without the hand-noted run s10a" in text and "| runs ours / authors, fully logged |" in text
 
 
 def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differs(tmp_path):
@@ -232,7 +263,9 @@ def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differ
     block = evidence.render(tmp_path).split("### Time-limit truncation as terminal")[1].split("##")[0]
     assert "| 10 | never | 300 | 300 | 0 |" in block
     assert "| 20 | 26,037 | 500 | 530 | 30 |" in block  # 20k–31.1k: 3 of its 6 evaluations at +60
-    assert "Mean paired difference (terminal − default) over 2 seeds: 15 [0, 30]" in block
+    # a 95% t-interval over the two seeds' differences (0 and 30): 15 ± t(0.975, 1) · 15
+    assert ("Mean paired difference (terminal − default) over 2 seeds: 15 [-176, 206] (95% t-interval over seeds)"
+            in block)
 
 
 def test_baselines_without_an_asilfd_run_leave_the_figure4_claim_out(tmp_path):
@@ -265,9 +298,10 @@ def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(t
                   buffer__insertions=admitted, buffer__size_e=[3996.0] * 10 + [25000.0] * 5)
     text = evidence.render(tmp_path)
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
-    assert "(Hopper-v5, 30k, 2 runs against 5): ours averages 400 against 546 over 10k–20k" in summary
-    # 20k–31.1k: the bootstrap interval of two runs excludes 0, but a rank test of 2 against 5 cannot
-    assert "(difference -379 [-644, -114], p 0.19)" in summary and "Not separated from the noise" in summary
+    assert "(Hopper-v5, 30k, 2 runs against their 5): ours averages 400 against 546 over 10k–20k" in summary
+    assert "(Hopper-v5, 30k, 2 runs against their 4 fully logged): ours averages" in summary  # without s10a
+    # 20k–31.1k: Welch's interval of 2 runs against 5
+    assert "(difference -379 [" in summary and "Not separated from the noise" in summary
     # 20k–31.1k holds evaluations 10–15 (20,037 … 30,037): the bug run is +100 in 5 of its 6
     assert "| 10 | 22,037 | 4600 / 25000 | 22,037 | 300 | 383 | 83 |" in text
     assert "| 20 | 22,037 | 4600 / 25000 | 22,037 | 500 | 583 | 83 |" in text

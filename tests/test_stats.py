@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.stats
 
 from reports import stats
 
@@ -73,3 +74,26 @@ def test_profile_table_covers_every_method_and_falls_from_one_to_zero():
     a = table[table["method"] == "a"].set_index("tau")["share"]
     assert a.iloc[0] == 1.0 and a.iloc[-1] == 0.0 and a.is_monotonic_decreasing
     assert a[a.index[a.index > 0.5][0]] == pytest.approx(1 / 3)
+
+
+def test_the_t_interval_of_a_few_runs_is_wider_than_their_range():
+    values = [0.2, 0.4, 0.8]
+    mean, lo, hi = stats.t_interval(values)
+    half = scipy.stats.t.ppf(0.975, 2) * np.std(values, ddof=1) / np.sqrt(3)
+    assert mean == pytest.approx(np.mean(values)) and (lo, hi) == pytest.approx((mean - half, mean + half))
+    assert lo < min(values) and hi > max(values)  # the bootstrap's interval would be about [0.2, 0.8]
+    assert stats.t_interval([0.5])[0] == 0.5 and np.isnan(stats.t_interval([0.5])[1])
+
+
+def test_welchs_interval_matches_scipys_welch_test():
+    a, b = np.array([1.0, 2.0, 3.0, 4.5]), np.array([2.0, 3.0, 5.0])
+    diff, lo, hi = stats.welch_interval(a, b)
+    ci = scipy.stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert diff == pytest.approx(a.mean() - b.mean()) and (lo, hi) == pytest.approx((ci.low, ci.high))
+
+
+def test_the_smallest_p_of_an_exact_rank_test():
+    assert stats.smallest_p(3, 3) == pytest.approx(0.05) and stats.smallest_p(3, 2) == pytest.approx(0.1)
+    a, b = [3.0, 4.0, 5.0], [0.0, 1.0, 2.0]  # complete separation reaches it
+    assert scipy.stats.mannwhitneyu(a, b, alternative="greater", method="exact").pvalue == pytest.approx(
+        stats.smallest_p(3, 3))
