@@ -17,7 +17,7 @@ from pathlib import Path
 
 from algorithms.precision import PRECISION_CHOICES, emulated_bf16_warning
 from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
-from harness.errors import HarnessError
+from harness.errors import HarnessError, bounded
 from harness.rundir import METRICS_FILE, demos_tag, safe_id
 from harness.tasks import get_task
 from harness.tuned import resolve_tuned
@@ -125,8 +125,9 @@ def main_run(args: argparse.Namespace) -> int:
     if args.track:
         from harness.run_tracking import start_tracking
 
-        tracker, ui = start_tracking(trainer)
-        print(f"tracking: {ui}", file=sys.stderr)
+        tracker, ui = start_tracking(trainer)  # None, with a warning, where MLflow fails: train untracked
+        if tracker is not None:
+            print(f"tracking: {ui}", file=sys.stderr)
     try:
         final = trainer.train()
     except Interrupted as e:  # SIGINT or SIGTERM: saved at the step it came (Trainer.stop_point)
@@ -178,22 +179,18 @@ def main(argv: list[str] | None = None) -> int:
             return handlers[args.command](args)
         return importlib.import_module(COMMANDS[args.command][0]).main(args)
     except HarnessError as e:
-        print(f"harness: error: {one_line(str(e))}", file=sys.stderr)
+        print(f"harness: error: {bounded(str(e))}", file=sys.stderr)
         return 2
     except OSError as e:  # a read-only or full disk, a path that is a file, a size limit
         print(f"harness: error: {os_error(e)}", file=sys.stderr)
         return 2
 
 
-def one_line(text: str) -> str:
-    return " ".join(text.split()) or "error"
-
-
 def os_error(e: OSError) -> str:
     """``PATH: strerror`` of an OS error (both paths of a failed rename)."""
     paths = [str(p) for p in (e.filename, e.filename2) if p is not None]
     reason = e.strerror or type(e).__name__
-    return one_line(f"{' -> '.join(paths)}: {reason}" if paths else f"{reason} ({e})")
+    return bounded(f"{' -> '.join(paths)}: {reason}" if paths else f"{reason} ({e})")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 
 from algorithms.precision import PRECISION_CHOICES
-from harness.errors import ConfigError, suggest
+from harness.errors import ConfigError, shown, suggest
 from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
 DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:\d+)?")
@@ -72,13 +72,13 @@ class RunConfig:
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.precision not in PRECISION_CHOICES:
-            raise ConfigError(f"precision {self.precision!r} is not one of {', '.join(PRECISION_CHOICES)}")
+            raise ConfigError(f"precision {shown(self.precision)} is not one of {', '.join(PRECISION_CHOICES)}")
         if self.threads > MAX_THREADS:  # torch segfaults at exit with 100000
             raise ConfigError(f"threads must be at most {MAX_THREADS}, got {self.threads}")
         if not 0 <= self.seed <= SEED_MAX:
             raise ConfigError(f"seed must be in [0, {SEED_MAX}] (numpy's seed range), got {self.seed}")
         if not DEVICE_PATTERN.fullmatch(self.device):
-            raise ConfigError(f"device {self.device!r} is not one of {DEVICE_HELP}")
+            raise ConfigError(f"device {shown(self.device)} is not one of {DEVICE_HELP}")
 
 
 def _coerce(value: Any, annotation: Any, key: str) -> Any:
@@ -99,7 +99,7 @@ def _coerce(value: Any, annotation: Any, key: str) -> Any:
             value = int(value)
         if isinstance(value, int) and not isinstance(value, bool):
             if abs(value) > INT_MAX:
-                raise ConfigError(f"config key {key!r}: {value} is beyond a 64-bit integer")
+                raise ConfigError(f"config key {key!r}: {shown(value)} is beyond a 64-bit integer")
             return value
     elif annotation is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -114,7 +114,8 @@ def _coerce(value: Any, annotation: Any, key: str) -> Any:
             return tuple(_coerce(v, args[0], key) for v in value)
     else:
         return value
-    raise ConfigError(f"config key {key!r}: {value!r} is not a valid {getattr(annotation, '__name__', annotation)}")
+    expected = getattr(annotation, "__name__", annotation)
+    raise ConfigError(f"config key {key!r}: {shown(value)} is not a valid {expected}")
 
 
 def build(cls: type, values: dict[str, Any], where: str = "config") -> Any:
@@ -123,12 +124,26 @@ def build(cls: type, values: dict[str, Any], where: str = "config") -> Any:
     names = [f.name for f in fields(cls)]
     unknown = [k for k in values if k not in names]
     if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}.{suggest(unknown[0], names)}")
-    coerced = {k: _coerce(v, hints[k], k) for k, v in values.items()}
+        raise ConfigError(f"{where}: unknown key {shown(unknown[0])}.{suggest(str(unknown[0]), names)}")
+    try:
+        coerced = {k: _coerce(v, hints[k], k) for k, v in values.items()}
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
     try:
         return cls(**coerced)
     except (ValueError, TypeError) as e:
         raise ConfigError(f"{where}: {e}") from e
+
+
+def safe_yaml(text: str) -> Any:
+    """``yaml.safe_load``; a value its constructors cannot build (a 13th month, an integer of more
+    than 4300 digits) or nesting too deep to parse raise ``yaml.YAMLError`` like other bad YAML."""
+    try:
+        return yaml.safe_load(text)
+    except RecursionError as e:
+        raise yaml.YAMLError("nested too deeply") from e
+    except ValueError as e:
+        raise yaml.YAMLError(str(e).partition(";")[0]) from e  # not Python's advice on its digit limit
 
 
 def parse_overrides(pairs: list[str]) -> dict[str, Any]:
@@ -137,18 +152,18 @@ def parse_overrides(pairs: list[str]) -> dict[str, Any]:
     for pair in pairs:
         key, sep, raw = pair.partition("=")
         if not sep or not key:
-            raise ConfigError(f"override {pair!r} is not of the form key=value")
+            raise ConfigError(f"override {shown(pair)} is not of the form key=value")
         try:
-            out[key.strip()] = yaml.safe_load(raw)
+            out[key.strip()] = safe_yaml(raw)
         except yaml.YAMLError as e:
-            raise ConfigError(f"override {pair!r}: value is not valid YAML ({e})") from e
+            raise ConfigError(f"override {shown(pair)}: value is not valid YAML ({e})") from e
     return out
 
 
 def read_yaml(path: Path | str) -> dict[str, Any]:
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = safe_yaml(path.read_text())
     except OSError as e:
         raise ConfigError(f"cannot read config file {path}: {e.strerror}") from e
     except UnicodeDecodeError as e:
@@ -187,7 +202,7 @@ def read_config_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
             raise ConfigError(f"config file {path}: 'run' must be a mapping")
         if data:
             raise ConfigError(f"config file {path}: run keys go either under 'run' or at the top level, "
-                              f"not both (found {', '.join(map(repr, data))} beside 'run')")
+                              f"not both (found {shown(list(data))} beside 'run')")
         data = recorded_run_keys(run)
     return data, params
 

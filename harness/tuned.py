@@ -14,7 +14,7 @@ from typing import Any
 from algorithms.schedules import SCHEDULES
 from harness import validate
 from harness.config import read_yaml
-from harness.errors import ConfigError, HarnessError
+from harness.errors import ConfigError, HarnessError, shown
 from harness.tasks import PAPER_STEPS
 
 TUNED_DIR_ENV = "HARNESS_TUNED_DIR"
@@ -113,10 +113,10 @@ def _tuned_path(key: str, spec: Any, task: str, space: Space | None) -> Path:
         return Path(spec)
     if space is not None and spec == "tuned":
         return tuned_file(task, space=space.name)
-    if space is None and spec in SPACES:
+    if space is None and isinstance(spec, str) and spec in SPACES:
         return tuned_file(task, space=spec)
     expected = "'tuned'" if space is not None else f"a tuning space ({', '.join(SPACES)})"
-    raise ConfigError(f"{key}: {spec!r} is neither {expected} nor the YAML file of `harness tune`")
+    raise ConfigError(f"{key}: {shown(spec)} is neither {expected} nor the YAML file of `harness tune`")
 
 
 def _read_tuned(key: str, spec: Any, path: Path, task: str, steps: int, space: Space | None) -> dict[str, Any]:

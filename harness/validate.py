@@ -9,7 +9,7 @@ import math
 import numbers
 from typing import Any
 
-from harness.errors import HarnessError
+from harness.errors import HarnessError, shown
 
 
 class CorruptFile(HarnessError):
@@ -21,18 +21,18 @@ def integer(value: Any, where: str, low: int = 0, high: int | None = None) -> in
     if isinstance(value, bool) or not isinstance(value, int):
         # torch.load gives plain ints; a 0-d integer tensor or numpy int is fine too
         if not (hasattr(value, "item") and isinstance(value.item(), int) and not isinstance(value.item(), bool)):
-            raise CorruptFile(f"{where} must be an integer, not {value!r}")
+            raise CorruptFile(f"{where} must be an integer, not {shown(value)}")
         value = value.item()
     if value < low or (high is not None and value > high):
         bounds = f"at least {low}" if high is None else f"in [{low}, {high}]"
-        raise CorruptFile(f"{where} must be {bounds}, got {value}")
+        raise CorruptFile(f"{where} must be {bounds}, got {shown(value)}")
     return int(value)
 
 
 def number(value: Any, where: str, low: float = -math.inf, allow_nan: bool = False) -> float:
     """``value`` as a float ≥ ``low``, finite (NaN only where ``allow_nan``)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise CorruptFile(f"{where} must be a number, not {value!r}")
+        raise CorruptFile(f"{where} must be a number, not {shown(value)}")
     value = float(value)
     if math.isnan(value):
         if allow_nan:
@@ -57,5 +57,5 @@ def sequence(value: Any, where: str) -> list[Any]:
 
 def choice(value: Any, where: str, valid: tuple[str, ...]) -> str:
     if value not in valid:
-        raise CorruptFile(f"{where} must be one of {', '.join(valid)}, not {value!r}")
+        raise CorruptFile(f"{where} must be one of {', '.join(valid)}, not {shown(value)}")
     return value

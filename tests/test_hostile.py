@@ -498,3 +498,97 @@ def test_a_trickling_download_meets_its_deadline_and_leaves_nothing(capsys, tmp_
         server.shutdown()
         server.server_close()
     assert not list(store.iterdir())  # no hidden partial file, no empty set folder
+
+
+# ---------------------------------------------------------------------- memory bombs
+def alias_bomb(levels: int, width: int = 10) -> str:
+    """A flow-style YAML value of a few hundred bytes whose aliases nest ``width ** levels`` items."""
+    parts = ["&a0 [" + ",".join(["x"] * width) + "]"]
+    parts += [f"&a{i} [" + ",".join([f"*a{i - 1}"] * width) + "]" for i in range(1, levels)]
+    return "[" + ", ".join(parts) + "]"
+
+
+BOMB = alias_bomb(7)  # 10⁷ items: their full repr is 50 MB
+
+
+def refused_within(capsys, argv: list[str], dirs: list[Path], *needles: str, mib: float = 20) -> str:
+    """``refused``, allocating less than ``mib`` MiB on the way (a formatted bomb takes 50+)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        line = refused(capsys, argv, dirs, *needles)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < mib * 2**20, f"{peak / 2**20:.0f} MiB"
+    assert len(line) < 400, len(line)
+    return line
+
+
+def _sweep_file(tmp_path: Path, text: str) -> list[str]:
+    (tmp_path / "s.yaml").write_text("name: s\nalgorithms: [asilfd]\ntasks: [Hopper-v5]\nseeds: [1]\n"
+                                     "budget: smoke\n" + text)
+    return ["sweep", str(tmp_path / "s.yaml"), "--storage", str(tmp_path / "results"), "--no-tracking"]
+
+
+@pytest.mark.parametrize("where, needle", [
+    ("seed: {bomb}\n", "config key 'seed': [['x', 'x', 'x', 'x', ...]"),
+    ("params: {{ratio: {bomb}}}\n", "asilfd params: config key 'ratio': [['x'"),
+])
+def test_an_alias_bomb_in_a_config_file_is_one_short_line(capsys, tmp_path, demos_dir, where, needle):
+    config = tmp_path / "c.yaml"
+    config.write_text(where.format(bomb=BOMB))
+    refused_within(capsys, run_args(demos_dir, tmp_path / "r", "--config", str(config)), [tmp_path], needle)
+
+
+@pytest.mark.parametrize("key, needle", [
+    ("hidden", "config key 'hidden': ['x', 'x', 'x', 'x', ...] is not a valid int"),
+    ("ratio", "config key 'ratio': [['x'"),
+    ("lambda", "lambda: [['x'"),
+    ("tuned", "tuned: [['x'"),  # was a TypeError (a list is no key of the spaces)
+])
+def test_an_alias_bomb_in_a_set_value_is_one_short_line(capsys, tmp_path, demos_dir, key, needle):
+    refused_within(capsys, run_args(demos_dir, tmp_path / "r", "--set", f"{key}={BOMB}"), [tmp_path], needle)
+
+
+@pytest.mark.parametrize("text, needle", [
+    (f"variants: {{ratio: [0.5, {BOMB}]}}\n", "variants.ratio: a list cannot name a variant"),
+    (f"variants: [{{name: a, params: {{ratio: {BOMB}}}}}]\n", "variant a: asilfd params: config key 'ratio': [['x'"),
+    (f"params: {{all: {{hidden: {BOMB}}}}}\n", "config key 'hidden': ['x'"),
+])
+def test_an_alias_bomb_in_a_sweep_file_is_one_short_line(capsys, tmp_path, text, needle):
+    import harness.sweep.driver  # noqa: F401 - imported before the allocations are counted
+
+    refused_within(capsys, _sweep_file(tmp_path, text), [tmp_path], needle)
+
+
+def test_a_shorthand_variant_value_must_be_plain(capsys, tmp_path):
+    refused(capsys, _sweep_file(tmp_path, "variants: {hidden: [[256], [64]]}\n"), [tmp_path],
+            "variants.hidden: a list cannot name a variant", "named variant")
+
+
+@pytest.mark.parametrize("value, needle", [
+    ("1" + "0" * 5000, "value is not valid YAML (Exceeds the limit (4300 digits)"),  # was a ValueError
+    ("[" * 50_000, "value is not valid YAML (nested too deeply)"),  # was a RecursionError
+    ("2020-13-45", "value is not valid YAML (month must be in 1..12)"),  # was a ValueError
+])
+def test_a_set_value_yaml_cannot_build_is_one_line(capsys, tmp_path, demos_dir, value, needle):
+    line = refused(capsys, run_args(demos_dir, tmp_path / "r", "--set", f"buffer_capacity={value}"), [tmp_path],
+                   needle)
+    assert "set_int_max_str_digits" not in line and len(line) < 400
+
+
+def test_a_huge_integer_in_a_sweep_file_is_one_line(capsys, tmp_path):  # was a ValueError
+    line = refused(capsys, _sweep_file(tmp_path, "max_trials: 1" + "0" * 5000 + "\n"), [tmp_path],
+                   "s.yaml is not valid YAML: Exceeds the limit (4300 digits)")
+    assert len(line) < 400
+
+
+def test_shown_is_short_and_cheap_for_any_value():
+    from harness.errors import SHOWN_CHARS, shown
+
+    bomb = yaml.safe_load(alias_bomb(30))  # 10³⁰ items
+    for value in (bomb, "y" * 10**6, 10**5000, -(10**5000), {str(i): i for i in range(10**5)}):
+        assert len(shown(value)) <= SHOWN_CHARS
+    assert shown("ratio") == "'ratio'" and shown(0.5) == "0.5"

@@ -48,7 +48,7 @@ from typing import Any
 
 from algorithms.precision import PRECISION_CHOICES
 from harness.config import read_yaml
-from harness.errors import ConfigError, HarnessError, suggest
+from harness.errors import ConfigError, HarnessError, shown, suggest
 from harness.registry import ALGORITHMS
 from harness.sweep.budgets import DEFAULT_BUDGETS, Budget
 from harness.sweep.errors import SweepError
@@ -59,6 +59,8 @@ MAX_TRIALS = 2000
 5 seeds = 360 trials at most); expanding resolves every trial's config, so a grid of millions
 would take minutes before its first message"""
 SAFE_NAME = re.compile(r"[A-Za-z0-9_.=,+-]+")
+SHORTHAND_VALUES = (str, int, float, bool, type(None))
+"""the values a shorthand variant (``variants: {param: [values]}``) may take: each names its variant"""
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,7 @@ class _Reader:
             raise self.fail(key or "(top level)", f"must be a mapping, not {_kind(value)}")
         for k in value:
             if not isinstance(k, str):
-                raise self.fail(key, f"key {k!r} must be a string")
+                raise self.fail(key, f"key {shown(k)} must be a string")
         return value
 
     def strings(self, value: Any, key: str) -> tuple[str, ...]:
@@ -141,21 +143,21 @@ class _Reader:
             raise self.fail(key, f"must be a non-empty list of names, not {_kind(value)}")
         for v in value:
             if not isinstance(v, str):
-                raise self.fail(key, f"{v!r} is not a name (a string)")
+                raise self.fail(key, f"{shown(v)} is not a name (a string)")
         if len(set(value)) != len(value):
             raise self.fail(key, "lists a name twice")
         return tuple(value)
 
     def integer(self, value: Any, key: str, minimum: int | None = None) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be an integer, not {_kind(value)} {value!r}")
+            raise self.fail(key, f"must be an integer, not {_kind(value)} {shown(value)}")
         if minimum is not None and value < minimum:
-            raise self.fail(key, f"must be at least {minimum}, got {value}")
+            raise self.fail(key, f"must be at least {minimum}, got {shown(value)}")
         return value
 
     def number(self, value: Any, key: str, minimum: float | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"must be a number, not {_kind(value)} {value!r}")
+            raise self.fail(key, f"must be a number, not {_kind(value)} {shown(value)}")
         if not math.isfinite(value):
             raise self.fail(key, f"must be a finite number, got {value}")
         if minimum is not None and value < minimum:
@@ -257,7 +259,7 @@ def read_sweep_file(name_or_path: str | Path) -> Sweep:
         raise r.fail("precision", f"{precision!r} is not one of {', '.join(PRECISION_CHOICES)}")
     compile_losses = data.get("compile", False)
     if not isinstance(compile_losses, bool):
-        raise r.fail("compile", f"must be true or false, got {compile_losses!r}")
+        raise r.fail("compile", f"must be true or false, got {shown(compile_losses)}")
     uncompilable = [a for a in algorithms if compile_losses and not ALGORITHMS[a].cls.COMPILABLE]
     if uncompilable:
         raise r.fail("compile", f"{', '.join(uncompilable)} cannot be compiled (--compile: the TD3 family); "
@@ -282,6 +284,11 @@ def _read_variants(r: _Reader, raw: Any, algorithms: tuple[str, ...]) -> tuple[V
         for key, values in raw.items():
             if not isinstance(values, list) or not values:
                 raise r.fail(f"variants.{key}", f"must be a non-empty list of values, not {_kind(values)}")
+            for value in values:  # checked before a value is formatted into a variant name
+                if not isinstance(value, SHORTHAND_VALUES):
+                    raise r.fail(f"variants.{key}", f"{_kind(value)} cannot name a variant (a shorthand value is "
+                                 "a number, a string, true/false or null); give it a named variant: "
+                                 "[{name: ..., params: {...}}]")
             axes.append([(key, v) for v in values])
         variants = tuple(
             Variant(",".join(f"{k}={v}" for k, v in combo), dict(combo)) for combo in itertools.product(*axes)
@@ -308,7 +315,7 @@ def _read_variants(r: _Reader, raw: Any, algorithms: tuple[str, ...]) -> tuple[V
     names = [v.name for v in variants]
     for v in variants:
         if not SAFE_NAME.fullmatch(v.name):
-            raise r.fail("variants", f"variant name {v.name!r} must use only letters, digits and _ . = , + -")
+            raise r.fail("variants", f"variant name {shown(v.name)} must use only letters, digits and _ . = , + -")
     if len(set(names)) != len(names):
         raise r.fail("variants", "two variants have the same name")
     return variants
