@@ -58,6 +58,13 @@ def bounded(message: str) -> str:
     return f"{text[:half]} ... {text[-half:]}"
 
 
+def reason(e: BaseException) -> str:
+    """What went wrong in ``e``, for the end of a message: its first line, else its type's name
+    (some libraries raise with no message at all)."""
+    text = str(e).strip().splitlines()
+    return text[0] if text else type(e).__name__
+
+
 def did_you_mean(name: str, valid: list[str] | tuple[str, ...]) -> str:
     """`` Did you mean 'x'?`` for the closest valid name, ignoring case and punctuation
     (``A-SILfD`` → ``asilfd``); empty when none is close."""

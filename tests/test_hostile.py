@@ -592,3 +592,90 @@ def test_shown_is_short_and_cheap_for_any_value():
     for value in (bomb, "y" * 10**6, 10**5000, -(10**5000), {str(i): i for i in range(10**5)}):
         assert len(shown(value)) <= SHOWN_CHARS
     assert shown("ratio") == "'ratio'" and shown(0.5) == "0.5"
+
+
+# ---------------------------------------------------------------------- demo files
+def _paper_file(demos_dir: Path) -> Path:
+    return next((demos_dir / "opolo_expert").glob("*Hopper*.npz"))
+
+
+def test_a_demo_archive_member_that_is_no_array_is_one_line(capsys, tmp_path, demos_dir):
+    file = tmp_path / "notes.npz"
+    file.write_bytes(_paper_file(demos_dir).read_bytes())
+    with zipfile.ZipFile(file, "a") as z:
+        z.writestr("notes.txt", b"taken on a Tuesday")
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(file)), [tmp_path], str(file),
+            "member 'notes.txt' is not a numpy array")  # was an AttributeError
+
+
+def test_demo_metadata_nested_too_deeply_is_one_line(capsys, tmp_path, demos_dir):
+    file = save_canonical(tmp_path / "deep.npz", load_demos("expert", HOPPER, demos_dir), HOPPER)
+    with np.load(file) as archive:
+        arrays = {k: archive[k] for k in archive.files}
+    np.savez(file, **{**arrays, "metadata": np.array("[" * 200_000 + "]" * 200_000)})
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(file)), [tmp_path], str(file),
+            "metadata is nested too deeply")  # was a RecursionError
+    assert main(["demos", "list", "--demos-dir", str(tmp_path / "none")]) == 0
+
+
+@pytest.mark.parametrize("make, kind", [
+    (lambda p: p.mkdir(), "a directory"),
+    (lambda p: os.mkfifo(p), "a FIFO"),  # reading it would wait forever
+    (None, "a device"),
+])
+def test_demos_that_are_not_a_regular_file_say_so(capsys, tmp_path, demos_dir, make, kind):
+    path = tmp_path / "demos.npz"
+    if make is None:
+        path = Path("/dev/zero")
+    else:
+        make(path)
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(path)), [tmp_path], str(path),
+            f"is not a regular file ({kind})")
+
+
+def test_a_demos_dir_that_is_a_file_says_so(capsys, tmp_path, demos_dir):
+    file = tmp_path / "demos"
+    file.write_text("not a folder")
+    run = run_args(demos_dir, tmp_path / "r")
+    run[run.index("--demos-dir") + 1] = str(file)
+    refused(capsys, run, [tmp_path], f"--demos-dir {file} is not a directory")  # was: advice to fetch
+    refused(capsys, ["demos", "list", "--demos-dir", str(file)], [tmp_path], "is not a directory")
+
+
+def test_complex_demo_observations_are_refused(capsys, tmp_path, demos_dir):
+    with np.load(_paper_file(demos_dir), allow_pickle=False) as archive:
+        arrays = {k: archive[k] for k in archive.files if k != "episode_starts"}
+    file = tmp_path / "complex.npz"
+    np.savez(file, **{**arrays, "obs": arrays["obs"] + 1j})  # the imaginary part was dropped
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(file)), [tmp_path], str(file),
+            "array 'obs' has dtype complex64, expected real numbers")
+
+
+@pytest.mark.parametrize("name", ["obs", "rewards"])
+def test_demo_values_no_task_produces_are_refused_at_load(capsys, tmp_path, demos_dir, name):
+    demos = load_demos("expert", HOPPER, demos_dir)
+    # 1e38 is finite in float32: the critics overflowed, and the run failed later as diverged
+    if name == "rewards":
+        rewards = demos.rewards.copy()
+        rewards[1500] = 1e38
+        changed = {"rewards": rewards}
+    else:
+        obs, next_obs = demos.obs.copy(), demos.next_obs.copy()
+        obs[1500] = next_obs[1499] = 1e38  # next_obs[i] is obs[i + 1] inside an episode
+        changed = {"obs": obs, "next_obs": next_obs}
+    file = save_canonical(tmp_path / "far.npz", dataclasses.replace(demos, **changed), HOPPER)
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", str(file)), [tmp_path], str(file),
+            f"{name} reach 1e+38 (episode 1), beyond ±1e+06")
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("space", ["observation_space", "action_space"])
+def test_a_minari_dataset_with_a_null_space_says_why(capsys, tmp_path, demos_dir, monkeypatch, space):
+    pytest.importorskip("minari")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    assert main(["demos", "export-minari", "expert", "--task", "Hopper-v5", "--dataset-id", "tests/hop-v0",
+                 "--demos-dir", str(demos_dir)]) == 0
+    metadata = tmp_path / "minari" / "tests" / "hop-v0" / "data" / "metadata.json"
+    metadata.write_text(json.dumps({**json.loads(metadata.read_text()), space: None}))
+    refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", "minari:tests/hop-v0"), [tmp_path],
+            f"metadata.json's {space} is null, not a serialised space")  # was: "cannot be read:"

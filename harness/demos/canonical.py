@@ -65,6 +65,8 @@ def read_header(path: Path, arrays: dict[str, np.ndarray]) -> tuple[str, dict[st
         metadata = json.loads(_string(arrays, "metadata", path))
     except json.JSONDecodeError as e:
         raise DemoError(f"demo file {path}: metadata is not valid JSON ({e})") from e
+    except RecursionError as e:
+        raise DemoError(f"demo file {path}: metadata is nested too deeply to read") from e
     if not isinstance(metadata, dict):
         raise DemoError(f"demo file {path}: metadata must be a JSON object")
     return _string(arrays, "task", path), metadata

@@ -11,6 +11,7 @@ unpickles: demonstration files are untrusted.
 from __future__ import annotations
 
 import math
+import stat
 import zipfile
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from harness.demos.errors import DemoError, MissingDemos
 from harness.demos.minari import load_minari_demos
 from harness.demos.naming import DEMO_SETS, PAPER_QUALITIES, file_glob, is_set_name, resolve_demos_dir, set_dir
 from harness.demos.paper_format import load_paper_file
-from harness.errors import did_you_mean
+from harness.errors import did_you_mean, shown
 from harness.tasks import TaskSpec
 
 MAX_FILE_BYTES = 2 * 1024**3
@@ -32,6 +33,10 @@ float64 take 1.8 GB)"""
 MINARI_PREFIX = "minari:"
 ACTION_TOLERANCE = 1e-5
 """how far a demonstrated action may lie beyond the bounds (the paper's files: 1.0000001)"""
+MAX_MAGNITUDE = 1e6
+"""the largest magnitude of an observation or a reward: the paper's files stay below 34, and values
+near float32's largest (3.4e38) overflow the critics' losses, so a run would only fail later, as
+diverged"""
 
 
 def find_demo_file(demos_dir: Path, task: TaskSpec, quality: str) -> Path:
@@ -64,7 +69,7 @@ def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demo
             [expert.select([0, 1]), imperfect.select([0, 1])], source=f"mixed:{task.env_id}"
         )
     if spec.startswith(MINARI_PREFIX):
-        return check_actions(load_minari_demos(spec[len(MINARI_PREFIX):], task), task, f"Minari dataset {spec}")
+        return check_transitions(load_minari_demos(spec[len(MINARI_PREFIX):], task), task, f"Minari dataset {spec}")
     path = Path(spec)
     if path.suffix != ".npz" and is_set_name(spec) and set_dir(demos_dir, spec).is_dir():
         return load_demo_file(find_demo_file(demos_dir, task, spec), task)
@@ -80,8 +85,10 @@ def load_demos(spec: str, task: TaskSpec, demos_dir: Path | None = None) -> Demo
 
 def read_arrays(path: Path) -> dict[str, np.ndarray]:
     """The archive's plain arrays, refusing anything that would need pickle."""
-    if not path.is_file():
+    if not path.exists():
         raise DemoError(f"demo file {path} does not exist")
+    if not path.is_file():  # a FIFO would block the read, /dev/zero would never end
+        raise DemoError(f"demo file {path} is not a regular file ({_kind(path)}); give an .npz archive")
     if path.stat().st_size > MAX_FILE_BYTES:
         raise DemoError(f"demo file {path} is larger than {MAX_FILE_BYTES} bytes")
     if not zipfile.is_zipfile(path):
@@ -101,14 +108,28 @@ def read_arrays(path: Path) -> dict[str, np.ndarray]:
                     arrays[key] = archive[key]
                 except ValueError as e:
                     raise DemoError(
-                        f"demo file {path}: array {key!r} can only be loaded with pickle, "
+                        f"demo file {path}: array {shown(key)} can only be loaded with pickle, "
                         "which is refused for untrusted files"
                     ) from e
+                if not isinstance(arrays[key], np.ndarray):  # numpy hands back the raw bytes of a non-.npy member
+                    raise DemoError(f"demo file {path}: member {shown(key)} is not a numpy array (.npy); "
+                                    "a demo archive holds arrays only")
     except DemoError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         raise DemoError(f"demo file {path} is truncated or corrupt: {e}") from e
     return arrays
+
+
+def _kind(path: Path) -> str:
+    mode = path.stat().st_mode
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "a socket" if stat.S_ISSOCK(mode) else "not a file"
 
 
 def check_sizes(path: Path) -> None:
@@ -144,15 +165,24 @@ def load_demo_file(path: Path | str, task: TaskSpec) -> Demonstrations:
     path = Path(path)
     arrays = read_arrays(path)
     if is_canonical(arrays):  # the harness's own format (docs/demos.md)
-        return check_actions(load_canonical(path, arrays, task), task, f"demo file {path}")
-    return check_actions(load_paper_file(path, arrays, task), task, f"demo file {path}")
+        return check_transitions(load_canonical(path, arrays, task), task, f"demo file {path}")
+    return check_transitions(load_paper_file(path, arrays, task), task, f"demo file {path}")
 
 
-def check_actions(demos: Demonstrations, task: TaskSpec, where: str) -> Demonstrations:
-    """Refuse actions the task's policy cannot take: a policy would be trained towards them."""
+def check_transitions(demos: Demonstrations, task: TaskSpec, where: str) -> Demonstrations:
+    """Refuse actions the task's policy cannot take (a policy would be trained towards them), and
+    observations or rewards no MuJoCo task produces (beyond ``MAX_MAGNITUDE``)."""
     largest = float(np.abs(demos.actions).max())
     excess = largest - task.act_limit
     if not excess <= ACTION_TOLERANCE:  # NaN too
         raise DemoError(f"{where}: actions reach {largest:.6g}, beyond {task.env_id}'s action bounds "
                         f"±{task.act_limit:g} by {excess:.3g}")
+    for name in ("obs", "next_obs", "rewards"):
+        magnitude = np.abs(getattr(demos, name))
+        largest = float(magnitude.max())
+        if not largest <= MAX_MAGNITUDE:  # inf and NaN too
+            row = int(np.argmax(magnitude.max(axis=1) if magnitude.ndim == 2 else magnitude))
+            raise DemoError(f"{where}: {name} reach {largest:.3g} (episode {int(demos.episode_index[row])}), "
+                            f"beyond ±{MAX_MAGNITUDE:g}, which no MuJoCo task comes near; refused (the critics "
+                            "would overflow)")
     return demos

@@ -29,6 +29,7 @@ import numpy as np
 from algorithms.base import Demonstrations
 from harness.demos.errors import DemoError
 from harness.envs import make_env
+from harness.errors import reason
 from harness.tasks import TaskSpec
 
 INSTALL_HINT = "pip install 'asilfd-harness[minari]' (or: pip install 'minari[arrow]')"
@@ -118,11 +119,16 @@ def load_minari_demos(dataset_id: str, task: TaskSpec) -> Demonstrations:
         raise DemoError(f"{where}: metadata.json cannot be read ({e})") from e
     if not isinstance(metadata, dict) or not {"observation_space", "action_space"} <= set(metadata):
         raise DemoError(f"{where}: metadata.json does not name its observation and action spaces; refused")
+    for space in ("observation_space", "action_space"):
+        if not isinstance(metadata[space], str):  # null: Minari would build the environment to find it
+            raise DemoError(f"{where}: metadata.json's {space} is {json.dumps(metadata[space])[:40]}, not a "
+                            "serialised space; refused, since Minari would build the environment the dataset "
+                            "names (which can run its code) to find the space")
     try:
         dataset = minari.load_dataset(dataset_id)
         obs_space, act_space = dataset.observation_space, dataset.action_space
     except Exception as e:
-        raise DemoError(f"{where} cannot be read: {e}") from e
+        raise DemoError(f"{where} cannot be read: {reason(e)}") from e
     if getattr(obs_space, "shape", None) != (task.obs_dim,) or getattr(act_space, "shape", None) != (task.act_dim,):
         raise DemoError(f"{where}: observation space {obs_space} and action space {act_space} are not "
                         f"{task.env_id}'s ({task.obs_dim},) and ({task.act_dim},)")
@@ -137,8 +143,12 @@ def load_minari_demos(dataset_id: str, task: TaskSpec) -> Demonstrations:
     try:
         episodes = list(dataset.iterate_episodes())
     except Exception as e:
-        raise DemoError(f"{where}: episodes cannot be read: {e}") from e
+        raise DemoError(f"{where}: episodes cannot be read: {reason(e)}") from e
     for k, ep in enumerate(episodes):
+        for name in ("observations", "actions", "rewards"):
+            kind = np.asarray(getattr(ep, name)).dtype
+            if kind.kind not in "iuf":  # complex too: a cast to float64 would drop the imaginary part
+                raise DemoError(f"{where}: episode {ep.id} {name} have dtype {kind}, expected real numbers")
         observations = np.asarray(ep.observations, np.float64)
         actions = np.asarray(ep.actions, np.float64)
         rewards = np.asarray(ep.rewards, np.float64).reshape(-1)

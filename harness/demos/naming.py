@@ -17,6 +17,8 @@ from pathlib import Path
 
 import platformdirs
 
+from harness.demos.errors import DemoError
+
 DEMOS_DIR_ENV = "HARNESS_DEMOS_DIR"
 DEMO_SETS = ("expert", "mixed", "imperfect")
 """the paper's demo sets (``mixed`` is built from the other two)"""
@@ -52,7 +54,15 @@ def default_demos_dir() -> Path:
 
 
 def resolve_demos_dir(demos_dir: Path | str | None) -> Path:
-    return Path(demos_dir) if demos_dir is not None else default_demos_dir()
+    """``demos_dir``, else the default; refused when something other than a directory is there
+    (a fetch would fail on it, and a listing would call it empty)."""
+    path = Path(demos_dir) if demos_dir is not None else default_demos_dir()
+    if path.exists() and not path.is_dir():
+        where = "--demos-dir" if demos_dir is not None else f"${DEMOS_DIR_ENV}" if os.environ.get(DEMOS_DIR_ENV) \
+            else "the default demos directory"
+        raise DemoError(f"{where} {path} is not a directory; give the folder that holds the demo sets "
+                        "(or a new path, which a fetch creates)")
+    return path
 
 
 def set_dir(demos_dir: Path, name: str) -> Path:

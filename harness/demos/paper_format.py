@@ -45,8 +45,8 @@ def load_paper_file(path: Path, arrays: dict[str, np.ndarray], task: TaskSpec) -
     if missing:
         raise fail(f"missing arrays {missing} (has {sorted(arrays)})")
     for key, value in arrays.items():
-        if not np.issubdtype(value.dtype, np.number):
-            raise fail(f"array {key!r} has dtype {value.dtype}, expected numbers")
+        if value.dtype.kind not in "iuf":  # complex too: a cast to float32 would drop the imaginary part
+            raise fail(f"array {key!r} has dtype {value.dtype}, expected real numbers")
         if np.issubdtype(value.dtype, np.floating) and not np.isfinite(value).all():
             raise fail(f"array {key!r} contains NaN or inf")
 

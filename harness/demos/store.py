@@ -179,8 +179,8 @@ def describe_file(path: Path, name: str, task: TaskSpec | None) -> StoredSet:
     """Load and classify one stored file; a file that fails validation gets ``error`` set."""
     entry = StoredSet(name, task, path, quality=name if name in PAPER_QUALITIES else "-")
     try:
+        arrays = read_arrays(path)  # first: it refuses a FIFO, which hashing would wait on forever
         entry.sha256 = sha256_of(path)
-        arrays = read_arrays(path)
         if is_canonical(arrays):
             file_task, entry.metadata = read_header(path, arrays)
             entry.format = "canonical"
