@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algorithms import config_checks as checks
 from algorithms.base import Batch, Metrics, Transition
 from algorithms.networks import CRITIC_INITS, Actor, CriticEnsemble, soft_update
 from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
@@ -81,30 +82,14 @@ class ActorCriticConfig:
                 f"num_target_critics (M={self.num_target_critics}) must be between 1 and "
                 f"num_critics (N={self.num_critics})"
             )
-        if self.critic_init not in CRITIC_INITS:
-            raise ValueError(f"critic_init {self.critic_init!r} is not one of {CRITIC_INITS}")
-        if self.actor_q not in ACTOR_Q:
-            raise ValueError(f"actor_q {self.actor_q!r} is not one of {ACTOR_Q}")
-        for name in ("utd", "policy_delay", "batch_size", "buffer_capacity"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("exploration_noise", "target_noise", "target_noise_clip", "start_steps"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
-        for name in ("actor_lr", "critic_lr"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if not 0 <= self.gamma <= 1:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
-        if not 0 < self.tau <= 1:
-            raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+        checks.one_of(self, "critic_init", CRITIC_INITS)
+        checks.one_of(self, "actor_q", ACTOR_Q)
+        checks.at_least_one(self, "utd", "policy_delay", "batch_size", "buffer_capacity")
+        checks.non_negative(self, "exploration_noise", "target_noise", "target_noise_clip", "start_steps")
+        checks.positive(self, "actor_lr", "critic_lr")
+        checks.discount_and_polyak(self)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must list layer sizes of at least 1, got {self.hidden}")
-        for name in ("actor_lr", "critic_lr"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if not (0.0 <= self.gamma <= 1.0 and 0.0 < self.tau <= 1.0):
-            raise ValueError(f"need 0 ≤ gamma ≤ 1 and 0 < tau ≤ 1, got gamma={self.gamma}, tau={self.tau}")
 
 
 def normalised_q_bc_loss(

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algorithms import config_checks as checks
 from algorithms.base import Batch, Metrics
 from algorithms.networks import CRITIC_INITS, CriticEnsemble, soft_update
 from algorithms.off_policy import OffPolicyAlgorithm, optimizer_step
@@ -71,23 +72,15 @@ class AdvantageWeightedConfig:
     """replay buffer capacity (demos and online data together)"""
 
     def __post_init__(self) -> None:
-        for name in ("num_critics", "batch_size", "buffer_capacity"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("actor_lr", "critic_lr"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("actor_weight_decay", "start_steps"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
-        if not (0.0 <= self.gamma <= 1.0 and 0.0 < self.tau <= 1.0):
-            raise ValueError(f"need 0 ≤ gamma ≤ 1 and 0 < tau ≤ 1, got gamma={self.gamma}, tau={self.tau}")
+        checks.at_least_one(self, "num_critics", "batch_size", "buffer_capacity")
+        checks.positive(self, "actor_lr", "critic_lr")
+        checks.non_negative(self, "actor_weight_decay", "start_steps")
+        checks.discount_and_polyak(self)
         if not self.log_std_min < self.log_std_max:
             raise ValueError(f"need log_std_min < log_std_max, got {self.log_std_min} and {self.log_std_max}")
         if not 0.0 < self.action_eps < 1.0:
             raise ValueError(f"action_eps must be in (0, 1), got {self.action_eps}")
-        if self.critic_init not in CRITIC_INITS:
-            raise ValueError(f"critic_init {self.critic_init!r} is not one of {CRITIC_INITS}")
+        checks.one_of(self, "critic_init", CRITIC_INITS)
 
 
 class AdvantageWeighted(OffPolicyAlgorithm):

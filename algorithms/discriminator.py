@@ -34,6 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from algorithms import config_checks as checks
 from algorithms.actor_critic import ActorCritic
 from algorithms.base import Batch, Demonstrations, Metrics
 from algorithms.buffers import ReplayBuffer
@@ -69,15 +70,9 @@ class DiscriminatorConfig:
         super().__post_init__()  # type: ignore[misc]  # the algorithm's config, next in the MRO
         if not self.disc_hidden or min(self.disc_hidden) < 1:
             raise ValueError(f"disc_hidden must be one or more positive layer sizes, got {self.disc_hidden}")
-        for name in ("disc_every", "disc_steps"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("disc_lr", "reward_max"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("grad_penalty", "disc_entropy", "env_reward_coef", "disc_reward_coef"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
+        checks.at_least_one(self, "disc_every", "disc_steps")
+        checks.positive(self, "disc_lr", "reward_max")
+        checks.non_negative(self, "grad_penalty", "disc_entropy", "env_reward_coef", "disc_reward_coef")
 
 
 class Discriminator(nn.Module):

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algorithms import config_checks as checks
 from algorithms.base import Algorithm, Batch, Demonstrations, Metrics, RunningMeans
 from algorithms.buffers import ReplayBuffer
 from algorithms.networks import Actor
@@ -44,11 +45,6 @@ AUTHORS_PRETRAIN_STEPS: dict[str, dict[str, Any]] = {
 }
 
 
-def _check_non_negative(cfg: Any, name: str) -> None:
-    if getattr(cfg, name) < 0:
-        raise ValueError(f"{name} must be 0 or more, got {getattr(cfg, name)}")
-
-
 @dataclass(frozen=True)
 class BCPretrainingConfig:
     bc_steps: int = 10_000
@@ -56,7 +52,7 @@ class BCPretrainingConfig:
 
     def __post_init__(self) -> None:
         super().__post_init__()  # type: ignore[misc]  # the algorithm's config, next in the MRO
-        _check_non_negative(self, "bc_steps")
+        checks.non_negative(self, "bc_steps")
 
 
 @dataclass(frozen=True)
@@ -67,7 +63,7 @@ class DemoReplayPretrainingConfig:
 
     def __post_init__(self) -> None:
         super().__post_init__()  # type: ignore[misc]  # the algorithm's config, next in the MRO
-        _check_non_negative(self, "pretrain_steps")
+        checks.non_negative(self, "pretrain_steps")
 
 
 def behaviour_cloning(

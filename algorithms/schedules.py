@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from algorithms import config_checks as checks
+
 SCHEDULES = ("step", "linear", "exponential", "cosine", "constant")
 
 
@@ -44,9 +46,7 @@ class LambdaSchedule:
             raise ValueError(f"lambda schedule kind {cfg.lambda_schedule!r} is not one of {SCHEDULES}")
         if cfg.lambda_interval <= 0 or cfg.lambda_horizon <= 0:
             raise ValueError("lambda schedule interval and horizon must be positive")
-        for name in ("lambda0", "lambda_min", "lambda_decrement"):
-            if not getattr(cfg, name) >= 0:
-                raise ValueError(f"{name} must be 0 or more, got {getattr(cfg, name)}")
+        checks.non_negative(cfg, "lambda0", "lambda_min", "lambda_decrement")
         self.cfg = cfg
 
     def __call__(self, step: int) -> float:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import torch
 
+from algorithms import config_checks as checks
 from algorithms.advantage_weighted import AdvantageWeighted, AdvantageWeightedConfig
 from algorithms.base import Batch
 from algorithms.pretraining import DemoReplayPretraining, DemoReplayPretrainingConfig
@@ -58,12 +59,8 @@ class AWACConfig(DemoReplayPretrainingConfig, AdvantageWeightedConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.awac_lambda <= 0:
-            raise ValueError(f"awac_lambda must be positive, got {self.awac_lambda}")
-        if self.weights not in AWAC_WEIGHTS:
-            raise ValueError(f"weights {self.weights!r} is not one of {AWAC_WEIGHTS}")
-        if self.exp_adv_max <= 0:
-            raise ValueError(f"exp_adv_max must be positive, got {self.exp_adv_max}")
+        checks.positive(self, "awac_lambda", "exp_adv_max")
+        checks.one_of(self, "weights", AWAC_WEIGHTS)
 
 
 class AWAC(DemoReplayPretraining, AdvantageWeighted):

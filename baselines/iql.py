@@ -29,6 +29,7 @@ from typing import Any
 
 import torch
 
+from algorithms import config_checks as checks
 from algorithms.advantage_weighted import AdvantageWeighted, AdvantageWeightedConfig
 from algorithms.base import Batch, Metrics
 from algorithms.off_policy import optimizer_step
@@ -56,10 +57,7 @@ class IQLConfig(DemoReplayPretrainingConfig, AdvantageWeightedConfig):
         super().__post_init__()
         if not 0.0 < self.expectile < 1.0:
             raise ValueError(f"expectile must be in (0, 1), got {self.expectile}")
-        if self.beta <= 0:
-            raise ValueError(f"beta must be positive, got {self.beta}")
-        if self.exp_adv_max <= 0:
-            raise ValueError(f"exp_adv_max must be positive, got {self.exp_adv_max}")
+        checks.positive(self, "beta", "exp_adv_max")
 
 
 class IQL(DemoReplayPretraining, AdvantageWeighted):

@@ -36,6 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from algorithms import config_checks as checks
 from algorithms.base import Batch, Demonstrations, Metrics
 from algorithms.discriminator import AdversarialImitation, DiscriminatorConfig
 from algorithms.networks import mlp
@@ -82,14 +83,9 @@ class OPOLOConfig(DiscriminatorConfig, TD3Config):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("alpha", "pi_reg", "idm_l2", "idm_pretrain_steps"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
-        for name in ("idm_every", "idm_steps"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if self.idm_lr <= 0:
-            raise ValueError(f"idm_lr must be positive, got {self.idm_lr}")
+        checks.non_negative(self, "alpha", "pi_reg", "idm_l2", "idm_pretrain_steps")
+        checks.at_least_one(self, "idm_every", "idm_steps")
+        checks.positive(self, "idm_lr")
 
 
 class OPOLO(AdversarialImitation, TD3):

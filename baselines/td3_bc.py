@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algorithms import config_checks as checks
 from algorithms.actor_critic import normalised_q_bc_loss
 from algorithms.base import Batch, Demonstrations, Metrics
 from baselines.td3 import TD3LfD, TD3LfDConfig
@@ -49,10 +50,8 @@ class TD3BCConfig(TD3LfDConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.alpha < 0:
-            raise ValueError(f"alpha must be 0 or more, got {self.alpha}")
-        if self.normalise_eps <= 0:
-            raise ValueError(f"normalise_eps must be positive, got {self.normalise_eps}")
+        checks.non_negative(self, "alpha")
+        checks.positive(self, "normalise_eps")
 
 
 class TD3BC(TD3LfD):

@@ -1,6 +1,7 @@
 """The update rules of the shared actor-critic and of A-SILfD, term by term."""
 
 import io
+import re
 
 import numpy as np
 import pytest
@@ -215,3 +216,15 @@ def test_authors_critic_init_is_a_normal_of_std_one_over_two_root_fan_in():
     assert layer.weight.std().item() == pytest.approx(sigma, rel=0.02)
     assert layer.weight.abs().max().item() > 3 * sigma, "no truncation at ±2σ"
     assert torch.count_nonzero(layer.bias) == 0
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("exploration_noise", float("nan"), "exploration_noise must be 0 or more, got nan"),
+    ("actor_lr", float("nan"), "actor_lr must be positive, got nan"),
+    ("tau", 0.0, "tau must be in (0, 1], got 0.0"),
+    ("gamma", 1.5, "gamma must be in [0, 1], got 1.5"),
+    ("utd", 0, "utd must be at least 1, got 0"),
+])
+def test_the_shared_config_checks_name_the_field_and_refuse_nan(field, value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        ASILfDConfig(**{field: value})
