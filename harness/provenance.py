@@ -28,6 +28,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import numpy
+
+from algorithms.precision import cpu_flags
 from harness import validate
 from harness.files import atomic_write_bytes
 from harness.rundir import PROVENANCE_FILE
@@ -72,10 +75,7 @@ def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
 @cache
 def machine() -> dict[str, Any]:
     """What this process computes on: CPU, the flags that pick its kernels, library versions."""
-    import numpy
-    import torch
-
-    from algorithms.precision import cpu_flags
+    import torch  # here, not at the top: reports read provenance without torch
 
     flags = cpu_flags()
     return {
