@@ -8,6 +8,7 @@ does not pay for Ray or MLflow at start-up and ``harness report`` never loads to
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 import traceback
@@ -190,6 +191,8 @@ def os_error(e: OSError) -> str:
     """``PATH: strerror`` of an OS error (both paths of a failed rename)."""
     paths = [str(p) for p in (e.filename, e.filename2) if p is not None]
     reason = e.strerror or type(e).__name__
+    if e.errno == errno.EFBIG:
+        reason += " (beyond the file-size limit, `ulimit -f`)"
     return bounded(f"{' -> '.join(paths)}: {reason}" if paths else f"{reason} ({e})")
 
 

@@ -50,12 +50,13 @@ def shown(value: Any) -> str:
 
 
 def bounded(message: str) -> str:
-    """``message`` on one line, at most ``MESSAGE_CHARS`` characters (the middle elided)."""
+    """``message`` on one line of printable characters (a terminal escape from a library's message
+    or a file name shows as ``?``), at most ``MESSAGE_CHARS`` long (the middle elided)."""
     text = " ".join(message.split()) or "error"
-    if len(text) <= MESSAGE_CHARS:
-        return text
-    half = (MESSAGE_CHARS - 5) // 2
-    return f"{text[:half]} ... {text[-half:]}"
+    if len(text) > MESSAGE_CHARS:
+        half = (MESSAGE_CHARS - 5) // 2
+        text = f"{text[:half]} ... {text[-half:]}"
+    return "".join(c if c.isprintable() else "?" for c in text)
 
 
 def reason(e: BaseException) -> str:

@@ -15,8 +15,11 @@ display the OpenGL backend defaults to EGL (``MUJOCO_GL=egl``; ``osmesa`` needs 
 from __future__ import annotations
 
 import argparse
+import io
+import math
 import os
 import sys
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,13 +27,16 @@ from typing import Any
 
 import numpy as np
 
-from harness.config import RunConfig
+from harness import validate
+from harness.config import MAX_THREADS, SEED_MAX, RunConfig
 from harness.envs import make_env, run_episode
-from harness.errors import HarnessError
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, read_status
-from harness.tasks import TaskSpec, get_task
+from harness.errors import HarnessError, reason
+from harness.files import atomic_write_bytes
+from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, read_status
+from harness.tasks import TASKS, TaskSpec, get_task
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+MAX_EPISODES = 100_000
 VIDEO_FPS = 30.0
 """default frame rate of a video: a frame every 4th step of MuJoCo tasks simulated at 125 Hz.
 Offscreen rendering without a GPU (Mesa's llvmpipe) is slow, a few frames per second on a
@@ -62,10 +68,8 @@ class Policy:
 def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
     """The policy of ``run_dir``: ``actor.pt`` of a finished run, else (or with ``checkpoint``)
     the latest ``checkpoint.pt``."""
-    import torch
-
     from harness.registry import get_algo
-    from harness.trainer import first_line, read_run_config
+    from harness.trainer import read_run_config
 
     run_dir = Path(run_dir)
     run, params = read_run_config(run_dir)
@@ -79,24 +83,46 @@ def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
     source = actor_file if use_actor else checkpoint_file
     if not source.is_file():
         raise HarnessError(f"{run_dir} has no {CHECKPOINT_FILE} yet (nothing to evaluate before the first one)")
-    try:
-        state = torch.load(source, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise HarnessError(f"{source} cannot be read: {first_line(e)}") from e
-    try:
+    state = validate.load_tensors(source, "weights file")
+    cls = get_algo(run.algo).cls
+
+    def actor_for(t: TaskSpec, limit: float) -> Any:
+        """The deployed actor of task ``t`` holding the file's weights."""
         if use_actor:
-            weights, step = state, int(status["step"])
+            weights = state
         else:
             # The algorithm turns its full state into the deployable actor (TD3+BC's
             # normalisation folded in), so the actor matches what actor.pt would hold.
-            algo = get_algo(run.algo).cls(task.obs_dim, task.act_dim, act_limit, params, run.seed, "cpu")
+            algo = cls(t.obs_dim, t.act_dim, limit, params, run.seed, "cpu")
             algo.load_state_dict(state["algo"])
-            weights, step = algo.actor_state_dict(), int(state["loop"]["step"])
-        actor = get_algo(run.algo).cls.deployed_actor(task.obs_dim, task.act_dim, act_limit, params)
+            weights = algo.actor_state_dict()
+        actor = cls.deployed_actor(t.obs_dim, t.act_dim, limit, params)
         actor.load_state_dict(weights)
-    except (KeyError, RuntimeError, ValueError, TypeError) as e:
-        raise HarnessError(f"{source} does not fit the run's config.yaml: {first_line(e)}") from e
+        return actor
+
+    try:
+        actor = actor_for(task, act_limit)
+        step = int(status["step"]) if use_actor else int(state["loop"]["step"])
+    except NOT_FITTING as e:
+        trained_on = [t.env_id for t in TASKS.values() if t is not task and _fits(actor_for, t)]
+        if trained_on:  # the weights' shapes say which task the run trained on
+            raise HarnessError(f"{source} holds a policy for {' or '.join(trained_on)}, but {run_dir / CONFIG_FILE} "
+                               f"says task {task.env_id}: was it edited? A run's task cannot change; put back "
+                               f"task: {trained_on[0]}") from e
+        raise HarnessError(f"{source} does not fit the run's {CONFIG_FILE}: {reason(e)}") from e
     return Policy(actor.eval(), run, params, source, step)
+
+
+NOT_FITTING = (KeyError, RuntimeError, ValueError, TypeError)
+"""what loading weights into networks of other shapes, or a state of another layout, raises"""
+
+
+def _fits(actor_for: Callable[[TaskSpec, float], Any], task: TaskSpec) -> bool:
+    try:
+        actor_for(task, task.act_limit)
+    except NOT_FITTING:
+        return False
+    return True
 
 
 @dataclass
@@ -180,6 +206,7 @@ def evaluate(
 
 
 def check_video_path(path: Path) -> None:
+    """Refuse a video file that could not be written, before anything is rendered."""
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise HarnessError(f"--video {path}: the file must end in {' or '.join(VIDEO_SUFFIXES)}")
     if path.suffix.lower() == ".mp4":
@@ -188,22 +215,46 @@ def check_video_path(path: Path) -> None:
         except ImportError as e:
             raise HarnessError("--video FILE.mp4 needs imageio-ffmpeg: pip install imageio-ffmpeg "
                                "(or write a .gif)") from e
+    if path.is_dir():
+        raise HarnessError(f"--video {path} is a directory")
+    folder = next(p for p in path.absolute().parents if p.exists())  # the parents missing are made later
+    if not folder.is_dir():
+        raise HarnessError(f"--video {path}: {folder} is not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as e:
+        raise HarnessError(f"--video {path}: cannot write in {folder} ({e.strerror or reason(e)})") from e
 
 
 def write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
-    """The frames as a video, renamed into place only once complete."""
+    """The frames as a video, renamed into place only once complete. A write that fails raises
+    ``OSError`` (a GIF is encoded in memory first) or ``HarnessError`` (ffmpeg could not finish
+    the MP4): the encoders' own clean-up would otherwise print tracebacks when collected."""
     import imageio.v2 as imageio
 
     path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        buffer = io.BytesIO()
+        imageio.mimsave(buffer, frames, format="GIF", duration=1000 / fps, loop=0)
+        atomic_write_bytes(path, buffer.getvalue())
+        return
+    import imageio_ffmpeg
+
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     try:
-        if path.suffix.lower() == ".gif":
-            imageio.mimsave(tmp, frames, duration=1000 / fps, loop=0)
-        else:
-            # 480×480 frames need no resizing to ffmpeg's 16-pixel macro blocks.
-            with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7) as writer:
+        # 480×480 frames need no resizing to ffmpeg's 16-pixel macro blocks. A full disk does not
+        # always fail the writer (ffmpeg's exit status is not checked), so the file is read back.
+        try:
+            with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, ffmpeg_log_level="quiet") as writer:
                 for frame in frames:
                     writer.append_data(frame)
+            written = imageio_ffmpeg.count_frames_and_secs(tmp)[0]
+        except (RuntimeError, OSError):  # ffmpeg died (its message names the command, not the cause)
+            written = 0
+        if written != len(frames):
+            raise HarnessError(f"--video {path}: ffmpeg could not write the video ({written} of {len(frames)} "
+                               f"frames readable; is {path.parent} full?); nothing was written")
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -225,9 +276,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
 
 
+def check_options(args: argparse.Namespace) -> None:
+    """The options' ranges, before anything is loaded or rendered."""
+    if not 1 <= args.threads <= MAX_THREADS:
+        raise HarnessError(f"--threads must be in [1, {MAX_THREADS}], got {args.threads}")
+    if not 1 <= args.episodes <= MAX_EPISODES:
+        raise HarnessError(f"--episodes must be in [1, {MAX_EPISODES}], got {args.episodes}")
+    if not 0 <= args.seed <= SEED_MAX - args.episodes + 1:  # episode k starts from seed + k
+        raise HarnessError(f"--seed must be in [0, {SEED_MAX - args.episodes + 1}] with {args.episodes} "
+                           f"episode(s), got {args.seed}")
+    if not (math.isfinite(args.video_fps) and args.video_fps >= 0):
+        raise HarnessError(f"--video-fps must be 0 (every simulation step) or a positive number of frames per "
+                           f"second, got {args.video_fps:g}")
+
+
 def main(args: argparse.Namespace) -> int:
     import torch
 
+    check_options(args)
     torch.set_num_threads(args.threads)
     if args.render:
         check_display()  # before loading anything

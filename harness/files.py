@@ -26,6 +26,10 @@ def atomic_output(path: Path) -> Iterator[BinaryIO]:
             os.fsync(f.fileno())
         tmp.chmod(0o644)  # mkstemp makes it 0600
         os.replace(tmp, path)
+    except OSError as e:
+        if e.filename is not None:
+            raise
+        raise OSError(e.errno, e.strerror, str(path)) from e  # a full disk, named by the file it stopped
     finally:
         tmp.unlink(missing_ok=True)
 
@@ -35,13 +39,42 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         f.write(data)
 
 
+class _KeptWriteError:
+    """A file for ``torch.save`` that keeps the ``OSError`` of a failed write: torch reports a
+    full disk or a file-size limit only as "unexpected pos N vs M"."""
+
+    def __init__(self, f: BinaryIO):
+        self.f = f
+        self.error: OSError | None = None
+
+    def write(self, data: bytes) -> int:
+        try:
+            return self.f.write(data)
+        except OSError as e:
+            self.error = e
+            raise
+
+    def flush(self) -> None:
+        try:
+            self.f.flush()
+        except OSError as e:
+            self.error = e
+            raise
+
+
 def atomic_torch_save(obj: Any, path: Path) -> None:
     import torch
 
     # Streamed into the file: serialising into memory first held two more copies of a
     # checkpoint (a full 1M-transition Ant buffer: +0.55 GiB of peak RSS, BENCHMARKS.md).
     with atomic_output(path) as f:
-        torch.save(obj, f)
+        writer = _KeptWriteError(f)
+        try:
+            torch.save(obj, writer)
+        except RuntimeError as e:
+            if writer.error is None:
+                raise
+            raise writer.error from e
 
 
 def remove_stale_temporaries(directory: Path) -> None:

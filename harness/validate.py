@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import math
 import numbers
+import pickle
+from pathlib import Path
 from typing import Any
 
-from harness.errors import HarnessError, shown
+from harness.errors import HarnessError, reason, shown
 
 
 class CorruptFile(HarnessError):
@@ -59,3 +61,18 @@ def choice(value: Any, where: str, valid: tuple[str, ...]) -> str:
     if value not in valid:
         raise CorruptFile(f"{where} must be one of {', '.join(valid)}, not {shown(value)}")
     return value
+
+
+def load_tensors(path: Path, what: str) -> Any:
+    """``torch.load`` of a harness weights file on the CPU, tensors and plain values only: a file
+    holding any other object is refused, never unpickled, and never with torch's advice to load it
+    with ``weights_only=False`` (the file is untrusted)."""
+    import torch
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:
+        if isinstance(e, pickle.UnpicklingError) or "weights_only" in str(e):
+            raise CorruptFile(f"{what} {path} cannot be read: it holds objects other than tensors and plain "
+                              "values, and is refused (a weights file is untrusted: nothing in it is unpickled)") from e
+        raise CorruptFile(f"{what} {path} cannot be read: {reason(e)}") from e

@@ -139,7 +139,7 @@ def test_bad_input_gets_one_line_errors(finished, tmp_path, monkeypatch, capsys)
         ([str(tmp_path)], "is not a run directory"),
         ([str(finished[0]), "--render"], "--render needs a display"),
         ([str(finished[0]), "--video", str(tmp_path / "x.avi")], "must end in .mp4 or .gif"),
-        ([str(finished[0]), "--episodes", "0"], "--episodes must be at least 1"),
+        ([str(finished[0]), "--episodes", "0"], "--episodes must be in [1, 100000], got 0"),
     ]
     for argv, message in cases:
         assert main(["eval", *argv]) == 2

@@ -22,6 +22,7 @@ import yaml
 from harness.cli import main
 from harness.demos.canonical import save_canonical
 from harness.demos.loading import load_demos
+from harness.errors import HarnessError
 from harness.tasks import get_task
 
 HOPPER = get_task("Hopper-v5")
@@ -594,6 +595,14 @@ def test_shown_is_short_and_cheap_for_any_value():
     assert shown("ratio") == "'ratio'" and shown(0.5) == "0.5"
 
 
+def test_an_error_line_is_bounded_and_printable():
+    from harness.errors import MESSAGE_CHARS, bounded
+
+    assert bounded("cannot be read: \x1b[1mdo this\x1b[0m\nand that") == "cannot be read: ?[1mdo this?[0m and that"
+    long = bounded("start " + "x" * 10**6 + " end")
+    assert len(long) <= MESSAGE_CHARS and long.startswith("start") and long.endswith("end")
+
+
 # ---------------------------------------------------------------------- demo files
 def _paper_file(demos_dir: Path) -> Path:
     return next((demos_dir / "opolo_expert").glob("*Hopper*.npz"))
@@ -679,3 +688,119 @@ def test_a_minari_dataset_with_a_null_space_says_why(capsys, tmp_path, demos_dir
     metadata.write_text(json.dumps({**json.loads(metadata.read_text()), space: None}))
     refused(capsys, run_args(demos_dir, tmp_path / "r", "--demos", "minari:tests/hop-v0"), [tmp_path],
             f"metadata.json's {space} is null, not a serialised space")  # was: "cannot be read:"
+
+
+# ---------------------------------------------------------------------- harness eval
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, demos_dir) -> Path:
+    """A finished run, shared: copy it (``run_copy``) before changing anything in it."""
+    out = tmp_path_factory.mktemp("trained") / "run"
+    assert main(run_args(demos_dir, out)) == 0
+    return out
+
+
+@pytest.fixture
+def run_copy(trained, tmp_path) -> Path:
+    copy = tmp_path / "run"
+    copy.mkdir()
+    for f in trained.iterdir():
+        if f.is_file():
+            (copy / f.name).write_bytes(f.read_bytes())
+    return copy
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--threads", "0"], "--threads must be in [1, 1024], got 0"),  # was torch's RuntimeError
+    (["--threads", "-4"], "--threads must be in [1, 1024], got -4"),
+    (["--seed", "-5"], "--seed must be in [0, 4294967295] with 1 episode(s), got -5"),  # was gymnasium's error
+    (["--video-fps", "-5"], "--video-fps must be 0 (every simulation step) or a positive"),  # recorded every step
+    (["--video-fps", "nan"], "a positive number of frames per second, got nan"),
+])
+def test_eval_options_out_of_range(capsys, trained, tmp_path, extra, needle):
+    refused(capsys, ["eval", str(trained), "--episodes", "1", *extra, "--video", str(tmp_path / "v.gif")],
+            [trained, tmp_path], needle)
+
+
+@pytest.mark.parametrize("where, needle", [
+    (lambda tmp: Path("/proc/x.gif"), "cannot write in /proc"),
+    (lambda tmp: tmp / "file" / "x.mp4", "is not a directory"),
+    (lambda tmp: tmp / "dir.gif", "is a directory"),
+])
+def test_an_unwritable_video_path_is_refused_before_rendering(capsys, trained, tmp_path, monkeypatch, where, needle):
+    import harness.evaluate
+
+    (tmp_path / "file").write_text("a file")
+    (tmp_path / "dir.gif").mkdir()
+    monkeypatch.setattr(harness.evaluate, "load_policy", lambda *a, **k: pytest.fail("loaded before the check"))
+    refused(capsys, ["eval", str(trained), "--video", str(where(tmp_path))], [trained, tmp_path], "--video", needle)
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_a_video_that_cannot_be_written_is_one_error_and_no_file(capsys, tmp_path, suffix):
+    """A file-size limit (as a full disk): imageio printed its writer's ``__del__`` traceback
+    after the error (GIF), or ffmpeg left a cut MP4 in place with no error at all."""
+    import gc
+    import resource
+
+    from harness.evaluate import write_video
+
+    pytest.importorskip("imageio_ffmpeg")
+    frames = [np.random.default_rng(k).integers(0, 255, (480, 480, 3), np.uint8) for k in range(8)]
+    limits = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (50_000, limits[1]))
+    try:
+        with pytest.raises((OSError, HarnessError)):
+            write_video(tmp_path / f"v{suffix}", frames, fps=30)
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+    gc.collect()
+    assert "Exception ignored" not in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_eval_of_a_pickled_checkpoint_never_suggests_weights_only_false(capsys, run_copy):
+    torch.save({"loop": object()}, run_copy / "checkpoint.pt")
+    line = refused(capsys, ["eval", str(run_copy), "--checkpoint", "--episodes", "1"], [run_copy],
+                   "checkpoint.pt cannot be read", "nothing in it is unpickled")
+    assert "weights_only" not in line and "trust the source" not in line and "\x1b" not in line
+
+
+@pytest.mark.parametrize("extra, source", [([], "actor.pt"), (["--checkpoint"], "checkpoint.pt")])
+def test_eval_of_a_run_whose_config_names_another_task(capsys, run_copy, extra, source):
+    config = run_copy / "config.yaml"
+    config.write_text(config.read_text().replace("task: Hopper-v5", "task: Walker2d-v5"))
+    line = refused(capsys, ["eval", str(run_copy), "--episodes", "1", *extra], [run_copy],
+                   f"{source} holds a policy for Hopper-v5", "says task Walker2d-v5", "put back task: Hopper-v5")
+    assert "Error(s) in loading state_dict" not in line
+
+
+def test_a_full_disk_at_a_checkpoint_says_so_and_keeps_the_last_one(capsys, run_copy, monkeypatch):
+    import harness.files
+
+    kept = (run_copy / "checkpoint.pt").read_bytes()
+    real = harness.files.tempfile.mkstemp
+
+    def full_disk(prefix: str = "", **kwargs):  # torch said only "unexpected pos N vs M"
+        fd, name = real(prefix=prefix, **kwargs)
+        if prefix.startswith(".checkpoint.pt"):
+            os.close(fd)
+            fd = os.open("/dev/full", os.O_WRONLY)
+        return fd, name
+
+    monkeypatch.setattr(harness.files.tempfile, "mkstemp", full_disk)
+    code = main(["run", "--resume", str(run_copy), "--steps", "180", "--no-progress"])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness:")]
+    assert code == 2 and err == [f"harness: error: {run_copy / 'checkpoint.pt'}: No space left on device"], err
+    assert (run_copy / "checkpoint.pt").read_bytes() == kept
+    assert not list(run_copy.glob(".*.tmp"))
+    monkeypatch.undo()
+    assert main(["run", "--resume", str(run_copy), "--steps", "180", "--no-progress"]) == 0
+
+
+def test_a_file_size_limit_is_named_as_such():
+    import errno
+
+    from harness.cli import os_error
+
+    assert os_error(OSError(errno.EFBIG, "File too large", "/r/checkpoint.pt")) == \
+        "/r/checkpoint.pt: File too large (beyond the file-size limit, `ulimit -f`)"
