@@ -19,7 +19,8 @@ from pathlib import Path
 from algorithms.precision import PRECISION_CHOICES, emulated_bf16_warning
 from harness.config import RunConfig, build, config_text, parse_overrides, read_config_file
 from harness.errors import HarnessError, bounded
-from harness.rundir import METRICS_FILE, demos_tag, safe_id
+from harness.files import check_creatable
+from harness.rundir import METRICS_FILE, run_id
 from harness.tasks import get_task
 from harness.tuned import resolve_tuned
 
@@ -107,9 +108,8 @@ def main_run(args: argparse.Namespace) -> int:
         run = build(RunConfig, {**file_values, **cli_values}, where=str(args.config or "options"))
         overrides = {**overrides, **parse_overrides(args.set)}
         overrides = resolve_tuned(overrides, run.task, run.steps)  # `--set tuned=ratio`, `lambda=tuned`
-        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        run_id = safe_id([run.algo, run.task, demos_tag(run.demos), f"s{run.seed}", stamp])
-        out = args.out or Path("runs") / run_id
+        out = args.out or Path("runs") / run_id(run.algo, run.task, run.demos, run.seed, datetime.now())
+        check_creatable(out, "--out", file=False)
         if args.dry_run:
             from harness.device import with_resolved_precision  # imports torch: not for `harness --help`
 

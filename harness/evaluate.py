@@ -31,7 +31,7 @@ from harness import validate
 from harness.config import MAX_THREADS, SEED_MAX, RunConfig
 from harness.envs import make_env, run_episode
 from harness.errors import HarnessError, reason
-from harness.files import atomic_write_bytes
+from harness.files import atomic_write_bytes, check_creatable
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, read_status
 from harness.tasks import TASKS, TaskSpec, get_task
 
@@ -215,6 +215,7 @@ def check_video_path(path: Path) -> None:
         except ImportError as e:
             raise HarnessError("--video FILE.mp4 needs imageio-ffmpeg: pip install imageio-ffmpeg "
                                "(or write a .gif)") from e
+    check_creatable(path, "--video")
     if path.is_dir():
         raise HarnessError(f"--video {path} is a directory")
     folder = next(p for p in path.absolute().parents if p.exists())  # the parents missing are made later

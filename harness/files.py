@@ -9,6 +9,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from harness.errors import HarnessError, shown
+
+TEMPORARY_EXTRA = len("..") + 8 + len(".tmp")
+"""what ``atomic_output``'s temporary file adds to a name: ``.{name}.{8 random}.tmp``"""
+
 
 @contextlib.contextmanager
 def atomic_output(path: Path) -> Iterator[BinaryIO]:
@@ -32,6 +37,28 @@ def atomic_output(path: Path) -> Iterator[BinaryIO]:
         raise OSError(e.errno, e.strerror, str(path)) from e  # a full disk, named by the file it stopped
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def check_creatable(path: Path, what: str, file: bool = True) -> None:
+    """Refuse, before anything is created, a path the file system cannot hold: a name longer than
+    its NAME_MAX (a ``file``'s with room for ``atomic_output``'s temporary file) or a path longer
+    than PATH_MAX. Creating the parents first and failing on the last name would leave them behind."""
+    path = Path(path).absolute()
+    extra = TEMPORARY_EXTRA if file else 0
+    size = len(os.fsencode(str(path))) + TEMPORARY_EXTRA
+    path_max = os.pathconf(path.anchor, "PC_PATH_MAX")
+    if size >= path_max:
+        raise HarnessError(f"{what} {shown(str(path))}: the path is too long for this file system "
+                           f"({size} bytes with a temporary file's name, at most {path_max - 1})")
+    folder = Path(path.anchor)  # the deepest folder that exists: its file system sets NAME_MAX
+    for prefix in [*reversed(path.parents[:-1]), path]:
+        room = os.pathconf(folder, "PC_NAME_MAX") - (extra if prefix == path else 0)
+        if len(os.fsencode(prefix.name)) > room:
+            raise HarnessError(f"{what} {shown(str(path))}: the name {shown(prefix.name)} has "
+                               f"{len(os.fsencode(prefix.name))} bytes, more than the {room} this file system "
+                               "allows there")
+        if prefix.is_dir():
+            folder = prefix
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from harness.errors import HarnessError
+from harness.files import check_creatable
 
 MAX_REPS = 100_000
 """the most bootstrap resamples (each is one pass over every run's scores)"""
@@ -30,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    import matplotlib
+
     from reports import stats
     from reports.load import load_sweep, resolve_sweep
     from reports.pdf import REPORT_PDF, build_report
@@ -37,6 +40,8 @@ def main(args: argparse.Namespace) -> int:
 
     if args.reps is not None and not 1 <= args.reps <= MAX_REPS:
         raise HarnessError(f"--reps must be in [1, {MAX_REPS}], got {args.reps}")
+    if args.out is not None:
+        check_creatable(args.out, "--out")
     if all(is_run_dir(Path(p)) for p in args.sweep):
         results = load_runs(args.sweep)
     elif len(args.sweep) == 1:
@@ -46,7 +51,9 @@ def main(args: argparse.Namespace) -> int:
         raise HarnessError(f"{not_runs[0]} is not a run directory (no config.yaml): report one sweep, or "
                            "one or more run directories")
     reps = args.reps if args.reps is not None else stats.REPS
-    report = build_report(results, args.out or results.path / REPORT_PDF, reps=reps)
+    # Names of runs and sweeps are the user's text: a `$` in one is not the start of a formula
+    with matplotlib.rc_context({"text.parse_math": False}):
+        report = build_report(results, args.out or results.path / REPORT_PDF, reps=reps)
     not_finished = int((results.trials["status"] != "finished").sum())
     print(f"report: {report.pdf} ({len(report.pages)} pages: {', '.join(report.pages)})")
     print(f"figures and tables: {report.folder}/ ({len(report.files) - 1} files)")

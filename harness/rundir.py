@@ -24,6 +24,7 @@ import io
 import json
 import os
 import re
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +48,21 @@ def safe_id(parts: list[str]) -> str:
     """Run and trial ids: ``parts`` joined by ``_``, every character that is not a letter, digit
     or one of ``_ . = , + -`` replaced by ``-`` (so ``minari:ns/name-v0`` → ``minari-ns-name-v0``)."""
     return UNSAFE_ID_CHARS.sub("-", "_".join(parts))
+
+
+RUN_ID = re.compile(r"(?P<algo>[a-z0-9_]+?)_(?P<task>[A-Za-z0-9]+-v\d+)_.+_s\d+_\d{8}-\d{6}")
+"""the name ``run_id`` gives a run directory"""
+
+
+def run_id(algo: str, task: str, demos: str, seed: int, started: datetime) -> str:
+    """The default name of a run directory: ``ALGO_TASK_DEMOS_sSEED_YYYYmmdd-HHMMSS``."""
+    return safe_id([algo, task, demos_tag(demos), f"s{seed}", started.strftime("%Y%m%d-%H%M%S")])
+
+
+def named_for(name: str) -> dict[str, str]:
+    """The algorithm and task a run directory's name records, when ``run_id`` made it (else {})."""
+    match = RUN_ID.fullmatch(name)
+    return {"algo": match["algo"], "task": match["task"]} if match else {}
 
 
 def demos_tag(demos: str) -> str:

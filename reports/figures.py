@@ -264,8 +264,17 @@ def efficiency_figure(curves: pd.DataFrame, profiles: pd.DataFrame, colors: dict
         part = curves[curves["statistic"] == statistic]
         for method, line in part.groupby("method", sort=False):
             color = colors.get(method, "0.5")
-            ax.plot(line["x"], line["estimate"], color=color, lw=1.6, label=line["label"].iloc[0])
-            ax.fill_between(line["x"], line["ci_low"], line["ci_high"], color=color, alpha=0.2, lw=0)
+            # Markers on short lines: runs evaluated at one step only give one point, which a
+            # line alone does not draw; its interval becomes an error bar.
+            marker = "o" if len(line) <= SHORT_CURVE else None
+            ax.plot(line["x"], line["estimate"], color=color, lw=1.6, label=line["label"].iloc[0], marker=marker,
+                    ms=4)
+            if len(line) == 1:
+                below, above = line["estimate"] - line["ci_low"], line["ci_high"] - line["estimate"]
+                ax.errorbar(line["x"], line["estimate"], yerr=[below.clip(lower=0), above.clip(lower=0)],
+                            color=color, alpha=0.6, capsize=4, lw=1.2)
+            else:
+                ax.fill_between(line["x"], line["ci_low"], line["ci_high"], color=color, alpha=0.2, lw=0)
         ax.set_title(f"{statistic} of the normalised return", fontsize=10)
         ax.set_xlabel("environment steps", fontsize=8)
         ax.xaxis.set_major_formatter(FuncFormatter(steps_formatter))

@@ -14,6 +14,7 @@ scheduled it, ``eval_every · floor(step / eval_every)``; the last evaluation of
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -24,7 +25,7 @@ import pandas as pd
 import yaml
 
 from harness.config import recorded_run_keys
-from harness.errors import HarnessError, suggest
+from harness.errors import HarnessError, shown, suggest
 from harness.rundir import CONFIG_FILE, METRICS_FILE, STATUS_FILE, SWEEP_FILE, TRIAL_FILE, TRIALS_DIR, read_status
 from harness.tasks import PAPER_EVAL_EVERY, TASKS
 
@@ -52,6 +53,9 @@ PRETRAINED = "pretrain/eval_return"
 """the return of the policy an offline phase produced, before online training (every row repeats it)"""
 Q_MEAN = "losses/q_mean"
 """the critics' mean Q on their training batches, averaged over the updates since the last evaluation"""
+MAX_RETURN = 1e9
+"""the largest magnitude of a logged return: 1000 steps of the largest reward a demonstration may
+hold; beyond it a value is an error, and would overflow the figures' arithmetic (1e308)"""
 
 
 @dataclass
@@ -127,14 +131,18 @@ def grid_step(step: int, eval_every: int, budget: int, last_of_finished: bool) -
 # ---------------------------------------------------------------------- locating a sweep
 def resolve_sweep(sweep: str | Path, storage: str | Path = "results") -> Path:
     """A sweep name under ``storage``, or a path to a sweep directory."""
-    given = Path(sweep)
-    if given.is_dir() and ((given / SWEEP_FILE).exists() or (given / TRIALS_DIR).is_dir()):
-        return given
-    candidate = Path(storage) / str(sweep)
-    if candidate.is_dir():
-        if (candidate / SWEEP_FILE).exists() or (candidate / TRIALS_DIR).is_dir():
-            return candidate
-        raise HarnessError(f"{candidate} is not a sweep directory (it has neither sweep.json nor trials/)")
+    def is_sweep(path: Path) -> bool:
+        return path.is_dir() and ((path / SWEEP_FILE).exists() or (path / TRIALS_DIR).is_dir())
+
+    given, candidate = Path(sweep), Path(storage) / str(sweep)
+    for path in (given, candidate):
+        if is_sweep(path):
+            return path
+    for path in (given, candidate):
+        if path.is_dir():
+            empty = "it is empty: " if not any(path.iterdir()) else ""
+            raise HarnessError(f"{path} is neither a sweep directory nor a run directory ({empty}no sweep.json, "
+                               f"trials/ or {CONFIG_FILE} in it)")
     storage = Path(storage)
     known = sorted(p.name for p in storage.iterdir()
                    if p.is_dir() and (p / SWEEP_FILE).exists()) if storage.is_dir() else []
@@ -202,23 +210,22 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
     error = listed.get("error") if row["status"] != FINISHED else None
     if error:
         errors.append(str(error))
+    # config.yaml can be edited; what the harness recorded elsewhere when the trial started wins
+    recorded_in = TRIAL_FILE if (trial_dir / TRIAL_FILE).exists() else listed.get("recorded_in", SWEEP_FILE)
+    edited = [f"{CONFIG_FILE} says {key} {shown(run[key])}, but the run started as {shown(row[key])} "
+              f"({recorded_in} says so): was {CONFIG_FILE} edited?"
+              for key in ("algo", "task") if run.get(key) is not None and row.get(key) != run[key]]
     metrics = pd.DataFrame()
-    path = trial_dir / METRICS_FILE
-    if path.exists():
-        try:
-            metrics = pd.read_csv(path)
-        except pd.errors.EmptyDataError:
-            pass
-        except (OSError, pd.errors.ParserError, UnicodeDecodeError) as e:
-            errors.append(f"{METRICS_FILE} unreadable ({e})")
-    if not metrics.empty and {"step", RETURN} <= set(metrics.columns):
-        metrics = metrics.apply(pd.to_numeric, errors="coerce")
-        problem = _bad_metrics(metrics)
-        if problem:  # the trial is reported as bad and left out, never half-read
-            errors.append(f"{METRICS_FILE}: {problem}")
-            row["status"] = BAD
-            metrics = pd.DataFrame()
-    else:
+    try:
+        metrics = read_metrics(trial_dir / METRICS_FILE)
+    except OSError as e:
+        errors.append(f"{METRICS_FILE} unreadable ({e.strerror or e})")
+    except ValueError as e:  # the trial is reported as bad and left out, never half-read
+        errors.append(f"{METRICS_FILE}: {e}")
+        row["status"] = BAD
+    if edited:
+        errors += edited
+        row["status"] = BAD
         metrics = pd.DataFrame()
     if errors:
         row["error"] = "; ".join(errors)
@@ -233,18 +240,53 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
     return row, metrics
 
 
-def _bad_metrics(metrics: pd.DataFrame) -> str | None:
-    """Why a trial's metrics cannot be used: a step that is not a whole number ≥ 0 (a malformed
-    row), or a return that is not finite."""
-    step, ret = metrics["step"], metrics[RETURN]
-    bad_step = ~(step.notna() & (step >= 0) & (step == step.round()))
-    if bad_step.any():
-        return f"row {int(bad_step.to_numpy().argmax()) + 1} has no valid step"
-    bad_return = ~ret.map(lambda v: math.isfinite(v))
-    if bad_return.any():
-        i = int(bad_return.to_numpy().argmax())
-        return f"{RETURN} is {ret.iloc[i]} at step {int(step.iloc[i])}"
-    return None
+def read_metrics(path: Path) -> pd.DataFrame:
+    """``metrics.csv`` as numbers (empty when missing or without rows). A file that cannot be
+    used raises ``ValueError`` naming its first bad line: bytes that are not UTF-8 text, a step
+    that is not a whole number ≥ 0, or a return that is not finite or beyond ``MAX_RETURN``."""
+    if not path.exists():
+        return pd.DataFrame()
+    data = path.read_bytes()
+    newline = "\n"
+    try:
+        text = data.decode()
+    except UnicodeDecodeError as e:
+        raise ValueError(f"line {data.count(newline.encode(), 0, e.start) + 1} is not UTF-8 text") from None
+    if "\0" in text:
+        line = text.count(newline, 0, text.index("\0")) + 1
+        raise ValueError(f"line {line} holds binary data (a NUL byte)")
+    try:  # blank lines kept, so that row i is line i + 2
+        raw = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, skip_blank_lines=False)
+    except pd.errors.EmptyDataError:
+        return pd.DataFrame()
+    except pd.errors.ParserError as e:
+        raise ValueError(f"cannot be parsed ({e})") from None
+    if raw.empty or not {"step", RETURN} <= set(raw.columns):
+        return pd.DataFrame()
+    metrics = raw.apply(lambda column: pd.to_numeric(column, errors="coerce"))
+    step = metrics["step"]
+    bad = ~(step.notna() & (step >= 0) & (step == step.round()))
+    if bad.any():
+        i = int(bad.to_numpy().argmax())
+        raise ValueError(f"line {i + 2} has no valid step ({_cell(raw['step'].iloc[i])})")
+    for column in (RETURN, "eval/return_std"):
+        if column not in metrics:
+            continue
+        values = metrics[column]
+        bad = ~(values.abs() <= MAX_RETURN)  # NaN too
+        if column != RETURN:
+            bad &= values.notna()  # a return's std may be missing
+        if bad.any():
+            i = int(bad.to_numpy().argmax())
+            beyond = f", beyond ±{MAX_RETURN:g}" if math.isfinite(values.iloc[i]) else ""
+            raise ValueError(f"line {i + 2}: {column} is {_cell(raw[column].iloc[i])} at step "
+                             f"{int(step.iloc[i])}{beyond}")
+    return metrics
+
+
+def _cell(text: str) -> str:
+    """A CSV cell as an error message quotes it."""
+    return "empty" if not text else text if len(text) <= 40 else text[:37] + "..."
 
 
 def load_sweep(path: str | Path) -> SweepResults:
@@ -276,8 +318,10 @@ def load_sweep(path: str | Path) -> SweepResults:
     trials = trials_frame(rows)
     if not evals:
         counts = trials["status"].value_counts().to_dict()
+        bad = trials[trials["status"] == BAD]
+        first = f"; {bad['trial_id'].iloc[0]}: {bad['error'].iloc[0]}" if len(bad) else ""
         raise HarnessError(f"sweep {name!r} at {path} has no evaluations yet "
-                           f"({len(trials)} trials: {', '.join(f'{n} {s}' for s, n in counts.items())})")
+                           f"({len(trials)} trials: {', '.join(f'{n} {s}' for s, n in counts.items())}{first})")
     return SweepResults(name, path, meta, trials, evals_frame(trials, evals))
 
 

@@ -22,6 +22,7 @@ import yaml
 from matplotlib.figure import Figure
 
 from harness.errors import HarnessError
+from harness.rundir import named_for
 from reports import figures
 from reports.load import DEFAULT_VARIANT, SweepResults, evals_frame, read_trial, trials_frame
 
@@ -72,7 +73,9 @@ def load_runs(paths: list[str | Path]) -> SweepResults:
     variant = variants(configs)
     rows, evals = [], []
     for tid, path in zip(ids, paths):
-        row, metrics = read_trial(path, {"variant": variant[tid]})
+        # a name run_id made records the algorithm and task the run started with
+        recorded = {**named_for(path.resolve().name), "recorded_in": "its directory name"}
+        row, metrics = read_trial(path, {"variant": variant[tid], **recorded})
         row["trial_id"] = tid
         rows.append(row)
         if not metrics.empty:
@@ -80,7 +83,8 @@ def load_runs(paths: list[str | Path]) -> SweepResults:
     trials = trials_frame(rows)
     name = ids[0] if len(ids) == 1 else f"{len(ids)} runs"
     if not evals:
-        raise HarnessError(f"{', '.join(map(str, paths))}: no evaluations yet (metrics.csv has no rows)")
+        why = [f"{path}: {row.get('error') or 'metrics.csv has no rows yet'}" for path, row in zip(paths, rows)]
+        raise HarnessError(f"no evaluations to report: {'; '.join(why)}")
     created = min(datetime.fromtimestamp((p / CONFIG_FILE).stat().st_mtime) for p in paths)
     meta = {"name": name, "description": "run directories: " + ", ".join(map(str, paths)),
             "created": created.isoformat(timespec="seconds")}

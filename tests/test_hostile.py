@@ -804,3 +804,89 @@ def test_a_file_size_limit_is_named_as_such():
 
     assert os_error(OSError(errno.EFBIG, "File too large", "/r/checkpoint.pt")) == \
         "/r/checkpoint.pt: File too large (beyond the file-size limit, `ulimit -f`)"
+
+
+# ---------------------------------------------------------------------- harness report
+def _run_named(trained: Path, dest: Path) -> Path:
+    dest.mkdir(parents=True)
+    for name in ("config.yaml", "metrics.csv", "status.json"):
+        (dest / name).write_bytes((trained / name).read_bytes())
+    return dest
+
+
+def _edit_metrics(run: Path, line: int, column: str, value: str) -> None:
+    lines = (run / "metrics.csv").read_text().splitlines()
+    cells = lines[line - 1].split(",")
+    cells[lines[0].split(",").index(column)] = value
+    lines[line - 1] = ",".join(cells)
+    (run / "metrics.csv").write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda r: _edit_metrics(r, 2, "eval/return_mean", "nan"), "line 2: eval/return_mean is nan at step"),
+    (lambda r: _edit_metrics(r, 3, "eval/return_mean", "-inf"), "line 3: eval/return_mean is -inf at step"),
+    (lambda r: _edit_metrics(r, 3, "step", "-5"), "line 3 has no valid step (-5)"),
+    (lambda r: _edit_metrics(r, 2, "eval/return_mean", "1e308"), "is 1e308 at step 69, beyond ±1e+09"),  # overflowed
+    (lambda r: (r / "metrics.csv").write_bytes((r / "metrics.csv").read_bytes() + b"7\xff\xfe,1\n"),
+     "line 4 is not UTF-8 text"),
+    (lambda r: (r / "metrics.csv").write_bytes((r / "metrics.csv").read_bytes() + b"\0\0\0\n"),
+     "line 4 holds binary data"),
+])
+def test_report_of_a_run_with_bad_metrics_names_the_line(capsys, trained, tmp_path, edit, needle):
+    run = _run_named(trained, tmp_path / "run")
+    edit(run)
+    refused(capsys, ["report", str(run), "--reps", "10"], [tmp_path], f"{run}: metrics.csv: ", needle)  # was: no rows
+
+
+def test_report_leaves_out_a_run_of_huge_returns_and_reports_the_rest(capsys, trained, tmp_path):
+    bad = _run_named(trained, tmp_path / "huge")
+    _edit_metrics(bad, 2, "eval/return_mean", "1e308")
+    good = _run_named(trained, tmp_path / "good")
+    assert main(["report", str(bad), str(good), "--reps", "10", "--out", str(tmp_path / "r.pdf")]) == 0
+    assert (tmp_path / "r.pdf").is_file() and "1 of 2 trials not finished" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["r$\\frac$", "a$^$b", "$x^2$"])
+def test_report_of_a_run_whose_name_looks_like_mathtext(capsys, trained, tmp_path, name):
+    run = _run_named(trained, tmp_path / name)
+    assert main(["report", str(run), "--reps", "10"]) == 0, capsys.readouterr().err  # was a ParseSyntaxException
+    assert (run / "report.pdf").is_file()
+
+
+def test_report_of_an_empty_folder_says_it_is_empty(capsys, tmp_path, monkeypatch):
+    (tmp_path / "empty").mkdir()
+    monkeypatch.chdir(tmp_path)
+    refused(capsys, ["report", "empty"], [tmp_path], "empty is neither a sweep directory nor a run directory",
+            "it is empty")  # was: no such directory
+
+
+def test_report_refuses_a_run_whose_config_names_another_task(capsys, trained, tmp_path):
+    run = _run_named(trained, tmp_path / "asilfd_Hopper-v5_expert_s10_20261218-100000")
+    config = run / "config.yaml"
+    config.write_text(config.read_text().replace("task: Hopper-v5", "task: Walker2d-v5"))
+    refused(capsys, ["report", str(run), "--reps", "10"], [tmp_path],  # was: Hopper curves labelled Walker2d
+            "config.yaml says task 'Walker2d-v5', but the run started as 'Hopper-v5' (its directory name says so)")
+
+
+def test_a_sweep_trial_whose_config_names_another_task_is_left_out_under_its_own_task(trained, tmp_path):
+    from reports.load import load_sweep
+
+    sweep = tmp_path / "sweep"
+    for tid, task in (("edited", "Hopper-v5"), ("good", "Hopper-v5")):
+        trial = _run_named(trained, sweep / "trials" / tid)
+        (trial / "trial.json").write_text(json.dumps({"trial_id": tid, "algo": "asilfd", "task": task,
+                                                      "demos": "expert", "seed": 10}))
+    config = sweep / "trials" / "edited" / "config.yaml"
+    config.write_text(config.read_text().replace("task: Hopper-v5", "task: Walker2d-v5"))
+    trials = load_sweep(sweep).trials.set_index("trial_id")
+    assert trials.loc["edited", "status"] == "bad" and trials.loc["edited", "task"] == "Hopper-v5"
+    assert "(trial.json says so): was config.yaml edited?" in trials.loc["edited", "error"]
+    assert trials.loc["good", "status"] == "finished"
+
+
+@pytest.mark.parametrize("command, length", [("run", 260), ("report", 250)])  # 250: too long for its temporary
+def test_an_over_long_out_leaves_nothing_behind(capsys, trained, tmp_path, demos_dir, command, length):
+    out = tmp_path / "new" / "deeper" / ("x" * length)
+    argv = run_args(demos_dir, out) if command == "run" else ["report", str(trained), "--out", f"{out}.pdf"]
+    refused(capsys, argv, [tmp_path, trained], "more than the", "this file system allows there")
+    assert not (tmp_path / "new").exists()  # the parents were made, then the name refused

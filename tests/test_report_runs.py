@@ -91,5 +91,5 @@ def test_bad_paths_get_one_line_errors(runs, tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()
     (empty / "config.yaml").write_bytes((runs["s3"] / "config.yaml").read_bytes())
-    with pytest.raises(HarnessError, match="no evaluations yet"):
+    with pytest.raises(HarnessError, match="no evaluations to report: .*metrics.csv has no rows yet"):
         load_runs([empty])

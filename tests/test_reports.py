@@ -38,6 +38,23 @@ SEEDS = (10, 20)
 PAGES = ["metadata", "figure 4", "table 1", "figure 5", "figure 6", "statistics", "sample efficiency"]
 
 
+# ---------------------------------------------------------------------- figures
+def test_sample_efficiency_of_runs_evaluated_at_one_step_shows_each_point_and_its_interval():
+    """A smoke grid evaluates once, at its budget: a one-point line alone draws nothing."""
+    from reports.figures import efficiency_figure
+
+    curves = pd.DataFrame([{"statistic": s, "method": "asilfd", "label": "A-SILfD", "x": 2000, "estimate": 0.3,
+                            "ci_low": 0.2, "ci_high": 0.5} for s in ("IQM", "Mean")])
+    profiles = pd.DataFrame({"method": "asilfd", "label": "A-SILfD", "tau": [0.0, 1.0], "share": [1.0, 0.0],
+                             "ci_low": [1.0, 0.0], "ci_high": [1.0, 0.0]})
+    fig = efficiency_figure(curves, profiles, {"asilfd": "red"}, [])
+    for ax in fig.axes[:2]:
+        (line,) = ax.lines[:1]
+        assert line.get_marker() == "o" and list(line.get_xdata()) == [2000]
+        bars = [c for c in ax.collections if c.get_segments()]  # the error bar's vertical segment
+        assert bars and np.allclose(bars[0].get_segments()[0][:, 1], [0.2, 0.5])
+
+
 # ---------------------------------------------------------------------- the surpass step
 STEPS_GRID = np.arange(2000, 500_001, 2000)
 BASIC = 3500.0
