@@ -37,6 +37,7 @@ from harness.tasks import TASKS, TaskSpec, get_task
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 MAX_EPISODES = 100_000
+"""the most episodes of one `harness eval` (up to 10⁸ environment steps)"""
 VIDEO_FPS = 30.0
 """default frame rate of a video: a frame every 4th step of MuJoCo tasks simulated at 125 Hz.
 Offscreen rendering without a GPU (Mesa's llvmpipe) is slow, a few frames per second on a
