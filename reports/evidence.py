@@ -465,6 +465,21 @@ def precision_note(results: SweepResults) -> list[str]:
             "(why: `evidence/README.md`).", ""]
 
 
+def provenance_note(results: SweepResults) -> list[str]:
+    """The code version and CPU each finished trial trained on (its provenance.json), where recorded."""
+    done = results.trials[results.trials["status"] == FINISHED]
+    recorded = done.dropna(subset=["commit"])
+    groups = recorded.groupby(["commit", "cpu"]).size()
+    parts = [f"{n} at `{commit}` on {cpu}" for (commit, cpu), n in groups.items()]
+    missing = len(done) - len(recorded)
+    if missing:
+        parts.append(f"{'all ' if not parts else ''}{missing} trained before runs recorded their code version and "
+                     "CPU (`provenance.json`; the folder's git history tells when each was committed)")
+    if done.empty:
+        return []
+    return [f"Code version and CPU of the {len(done)} finished trials: " + "; ".join(parts) + ".", ""]
+
+
 def precision_rerun_block(fidelity: SweepResults, folder: Path) -> list[str]:
     """Fidelity trials rerun from their own ``config.yaml`` in another precision (same seed), each
     beside its trial: what the precision did to the critics and to the return."""
@@ -852,7 +867,7 @@ def render(root: Path) -> str:
     if fidelity is None:
         lines += ["No trial of the fidelity sweep has been committed yet.", ""]
     else:
-        lines += [*precision_note(fidelity), *committed_report_block(fidelity)]
+        lines += [*precision_note(fidelity), *provenance_note(fidelity), *committed_report_block(fidelity)]
         for task in FIDELITY_TASKS:
             lines += fidelity_task_block(fidelity, task)
         lines += precision_rerun_block(fidelity, root / PRECISION_RERUNS)

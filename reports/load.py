@@ -26,7 +26,17 @@ import yaml
 
 from harness.config import recorded_run_keys
 from harness.errors import HarnessError, shown, suggest
-from harness.rundir import CONFIG_FILE, METRICS_FILE, STATUS_FILE, SWEEP_FILE, TRIAL_FILE, TRIALS_DIR, read_status
+from harness.provenance import read_provenance, summary
+from harness.rundir import (
+    CONFIG_FILE,
+    METRICS_FILE,
+    PROVENANCE_FILE,
+    STATUS_FILE,
+    SWEEP_FILE,
+    TRIAL_FILE,
+    TRIALS_DIR,
+    read_status,
+)
 from harness.tasks import PAPER_EVAL_EVERY, TASKS
 
 TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
@@ -66,7 +76,9 @@ class SweepResults:
     """``sweep.json`` (empty when the file is missing)"""
     trials: pd.DataFrame
     """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
-    step, steps, precision (of the updates, from config.yaml), eval_every, eval_episodes,
+    step, steps, precision (of the updates, from config.yaml), commit and cpu (the code version and CPU
+    of its training, from provenance.json: ``harness.provenance.summary``; None for a run made
+    before it was recorded), eval_every, eval_episodes,
     evaluations, wall_time, pretrained_return (nan without an offline phase), largest_q_mean (the
     largest logged ``Q_MEAN``; nan when not logged), error, overrides, params"""
     evals: pd.DataFrame
@@ -191,6 +203,12 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
         if row.get(key) is None:
             row[key] = run.get(key)
     row["precision"] = recorded_run_keys(run)["precision"] if run else None
+    try:
+        segments = read_provenance(trial_dir)
+    except (OSError, HarnessError) as e:
+        segments = []
+        errors.append(f"{PROVENANCE_FILE} unreadable ({e})")
+    row["commit"], row["cpu"] = (summary(segments, field) or None for field in ("commit", "cpu"))
     row["eval_every"] = run.get("eval_every")
     row["eval_episodes"] = run.get("eval_episodes")
     status: dict[str, Any] = {}
@@ -327,8 +345,8 @@ def load_sweep(path: str | Path) -> SweepResults:
 
 def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "precision",
-               "eval_every", "eval_episodes", "evaluations", "wall_time", "pretrained_return", "largest_q_mean",
-               "error", "overrides", "params"]
+               "commit", "cpu", "eval_every", "eval_episodes", "evaluations", "wall_time", "pretrained_return",
+               "largest_q_mean", "error", "overrides", "params"]
     trials = pd.DataFrame([{k: r.get(k) for k in columns} for r in rows], columns=columns)
     trials["variant"] = trials["variant"].fillna(DEFAULT_VARIANT).astype(str)
     trials["algo"] = trials["algo"].fillna("?").astype(str)

@@ -103,6 +103,16 @@ PAGE_KEYS = {"name", "budget", "reduced", "steps", "created", "started", "git_co
 """sweep.json keys the metadata page shows (the others go to metadata.csv / .md only)"""
 
 
+def trial_provenance(trials: pd.DataFrame) -> str:
+    """How many trials trained on each code version and CPU (their provenance.json)."""
+    recorded = trials.dropna(subset=["commit"])
+    groups = recorded.groupby(["commit", "cpu"], dropna=False).size()
+    parts = [f"{commit} on {cpu if isinstance(cpu, str) else '?'}: {n}" for (commit, cpu), n in groups.items()]
+    if len(recorded) < len(trials):
+        parts.append(f"not recorded (trained before provenance.json): {len(trials) - len(recorded)}")
+    return "; ".join(parts)
+
+
 def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str, str]]:
     """(field, value) rows of the metadata page, from sweep.json and the trial files; with
     ``everything``, every other key of sweep.json too."""
@@ -132,6 +142,7 @@ def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str,
         ("trials", f"{len(trials)}: " + ", ".join(f"{n} {s}" for s, n in counts.items())),
         ("created", str(_first(meta, "created", "started") or "not recorded")),
         ("git commit", str(_first(meta, "git_commit", "commit", "git") or "not recorded")),
+        ("trials' code and CPU", trial_provenance(trials)),
         ("wall time", f"sweep {_seconds(_first(meta, 'wall_time', 'wall_time_s'))}; trials' training time summed "
                       f"{_seconds(trials['wall_time'].sum(min_count=1))}"),
         ("hardware", _inline(_first(meta, "hardware") or "not recorded")),

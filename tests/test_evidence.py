@@ -180,6 +180,27 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
 
 
+def test_each_trials_code_version_and_cpu_are_reported_where_recorded(tmp_path):
+    from harness.provenance import record_segment
+    from reports.pdf import metadata
+
+    copy_reference(tmp_path)
+    for seed in (10, 20, 30):
+        write_trial(tmp_path / "fidelity", "asilfd", seed, 3600.0)
+    trials = tmp_path / "fidelity" / "trials"
+    record_segment(trials / "asilfd-Hopper-v5-expert-s10", 0, "fp32", 1, "cpu")
+    record_segment(trials / "asilfd-Hopper-v5-expert-s10", 50_000, "fp32", 1, "cpu")  # resumed: same code
+    results = load_sweep(tmp_path / "fidelity")
+    row = results.trials.set_index("trial_id").loc["asilfd-Hopper-v5-expert-s10"]
+    segment = json.loads((trials / "asilfd-Hopper-v5-expert-s10" / "provenance.json").read_text())["segments"][0]
+    commit = (segment["commit"] or "")[:7] + ("+dirty" if segment["dirty"] else "")
+    assert row["cpu"] == segment["cpu"] and (row["commit"] == commit or segment["commit"] is None)
+    text = evidence.render(tmp_path)
+    if segment["commit"] is not None:  # a git checkout
+        assert f"Code version and CPU of the 3 finished trials: 1 at `{commit}` on {segment['cpu']}; 2 trained " in text
+        assert f"{commit} on {segment['cpu']}: 1; not recorded" in dict(metadata(results))["trials' code and CPU"]
+
+
 def test_a_fidelity_trial_rerun_in_another_precision_sits_under_its_trial(tmp_path):
     copy_reference(tmp_path)
     walker = {"task": "Walker2d-v5", "pretrained": -15.0}
