@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
 
 from harness.cli import main
 from harness.rundir import NOT_DETERMINISTIC, read_status
@@ -184,3 +185,20 @@ def test_tune_refuses_zero_as_run_does_instead_of_taking_the_default(capsys, tmp
     args = tune_args(tmp_path / "results", demos_dir)
     args[args.index(option) + 1] = "0"
     refused(capsys, args, [tmp_path], f"{option} must be at least 1, got 0")
+
+
+# ---------------------------------------------------------------------- harness sweep: resume, hangs
+def sweep_file(tmp_path: Path, name: str = "s", **changes) -> Path:
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump({"name": name, "algorithms": ["td3"], "tasks": ["Hopper-v5"], "demos": ["none"],
+                                    "seeds": [1], "budget": "smoke", **changes}))
+    return path
+
+
+def test_estimate_of_a_huge_grid_fails_fast_with_its_size(capsys, tmp_path):
+    sweep = sweep_file(tmp_path, seeds=list(range(1000)), max_trials=10**6,
+                       variants={"gamma": [round(0.5 + i * 0.0004, 6) for i in range(1000)]})  # 10⁶ trials
+    start = time.perf_counter()
+    refused(capsys, ["sweep", str(sweep), "--estimate"], [tmp_path],
+            "the grid has 1000 configurations (algorithm × task × variant) to probe, more than 50", "--only")
+    assert time.perf_counter() - start < 30

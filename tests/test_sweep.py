@@ -271,3 +271,25 @@ def test_trial_and_run_ids_keep_the_rule_sweeps_were_started_with():
         "td3_Hopper-v5_minari-ns-hopper-v0_a-b_s3")
     assert safe_id(["asilfd", "Hopper-v5", demos_tag("minari:ns/hopper-v0"), "s10", "20260101-000000"]) == (
         "asilfd_Hopper-v5_minari-ns-hopper-v0_s10_20260101-000000")
+
+
+def test_configurations_count_the_grid_as_expand_and_select_do(tmp_path):
+    """--estimate's groups (``grid.configurations``) without building the grid: the same
+    configurations, first trials and counts as the expanded grid, with and without --only."""
+    from collections import Counter
+
+    sweep = load_sweep(write_sweep(tmp_path / "g.yaml", algorithms=["asilfd", "td3"], demos=["expert", "mixed"],
+                                   seeds=[1, 2, 3], variants={"gamma": [0.9, 0.99]}))
+    trials = expand(sweep, "tiny")
+    two = "trial=td3_Hopper-v5_none_gamma=0.9_s2+asilfd_Hopper-v5_expert_gamma=0.99_s3"
+    for only in ([], ["seed=2+3,demos=mixed"], [two], ["algo=td3"]):
+        picked = select(trials, parse_only(only))
+        groups = grid.configurations(sweep, "tiny", only=parse_only(only))
+        assert {(t.algo, t.task, t.variant): n for t, n in groups} == Counter((t.algo, t.task, t.variant)
+                                                                              for t in picked), only
+        firsts = {}
+        for t in picked:
+            firsts.setdefault((t.algo, t.task, t.variant), t)
+        assert [t for t, _ in groups] == [firsts[t.algo, t.task, t.variant] for t, _ in groups]
+    with pytest.raises(SweepError, match="the grid has 4 configurations .* more than 3"):
+        grid.configurations(sweep, "tiny", limit=3)

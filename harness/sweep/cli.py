@@ -7,8 +7,8 @@ import sys
 
 from algorithms.precision import PRECISION_CHOICES
 from harness.sweep.errors import SweepError
-from harness.sweep.grid import expand, load_sweep, parse_only, select
-from harness.sweep.schema import available_sweeps
+from harness.sweep.grid import configurations, parse_only
+from harness.sweep.schema import available_sweeps, read_sweep_file
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +71,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def main_estimate(args: argparse.Namespace) -> int:
-    from harness.sweep.estimate import estimate  # torch: only when probing
+    from harness.sweep.estimate import MAX_CONFIGURATIONS, estimate  # torch: only when probing
 
     try:
         machines = [int(n) for n in args.machines.split(",")]
@@ -79,10 +79,10 @@ def main_estimate(args: argparse.Namespace) -> int:
         machines = []
     if not machines or min(machines) < 1:
         raise SweepError(f"--machines {args.machines!r} must be positive whole numbers, e.g. 1,4,16")
-    sweep = load_sweep(args.name)
-    trials = select(expand(sweep, args.budget or sweep.budget, args.steps, args.demos_dir, args.precision),
-                    parse_only(args.only))
-    if not trials:
+    sweep = read_sweep_file(args.name)  # checked configuration by configuration, not trial by trial
+    groups = configurations(sweep, args.budget or sweep.budget, args.steps, args.demos_dir, args.precision,
+                            parse_only(args.only), limit=MAX_CONFIGURATIONS)
+    if not groups:
         raise SweepError(f"--only selects no trial of sweep {sweep.name}")
-    estimate(trials, sweep.resources.cpu, machines)
+    estimate(groups, sweep.resources.cpu, machines)
     return 0

@@ -7,8 +7,11 @@ time is then its budget at those rates, evaluations taken at full episode length
 errs long for tasks whose episodes end early. The grid's wall time packs the trials, longest first,
 onto the free slots of N machines like this one (``cpu_count // resources.cpu`` slots each).
 
-Probes run one at a time; trials side by side slow each other somewhat (BENCHMARKS.md), which the
-estimate does not include. Nothing is written and no trial is launched.
+Probes run one at a time, each named as it starts; trials side by side slow each other somewhat
+(BENCHMARKS.md), which the estimate does not include. The configurations are counted without
+building the grid's trials (``grid.configurations``), and a grid of more than
+``MAX_CONFIGURATIONS`` is refused at once, to be narrowed with ``--only``. Nothing is written and
+no trial is launched.
 """
 
 from __future__ import annotations
@@ -40,24 +43,32 @@ def hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.0f} min"
 
 
-def estimate(trials: Sequence[Trial], trial_cpus: int, machines: Sequence[int] = (1, 4, 16),
-             steps: int = PROBE_STEPS, log=print) -> dict[str, Any]:
-    """Probe, print the table and return its numbers."""
-    groups: dict[tuple[str, str, str], list[Trial]] = {}
-    for t in trials:
-        groups.setdefault((t.algo, t.task, t.variant), []).append(t)
-    log(f"probing {len(groups)} configurations ({steps} steps each) on {os.cpu_count()} CPUs ...")
+MAX_CONFIGURATIONS = 50
+"""configurations one estimate probes at most (each probe takes seconds to a minute): a larger
+grid is refused at once with its count, to be narrowed with --only, rather than probed for hours"""
+
+
+def _print(*args: Any) -> None:
+    print(*args, flush=True)  # each probe's line as it starts, also into a pipe
+
+
+def estimate(configurations: Sequence[tuple[Trial, int]], trial_cpus: int, machines: Sequence[int] = (1, 4, 16),
+             steps: int = PROBE_STEPS, log=_print) -> dict[str, Any]:
+    """Probe each configuration (``grid.configurations``: its first trial and its number of
+    trials), print the table and return its numbers."""
+    log(f"probing {len(configurations)} configurations ({steps} steps each) on {os.cpu_count()} CPUs ...")
     rows, durations = [], []
-    for (algo, task, variant), members in groups.items():
-        first = members[0]
+    for number, (first, count) in enumerate(configurations, 1):
+        algo, task, variant = first.algo, first.task, first.variant
+        log(f"  {number}/{len(configurations)}: {algo} {task} {variant}")
         started = time.perf_counter()
         demos = random_demos(task) if get_algo(algo).cls.uses_demos else None
         rates: Rates = probe(algo, task, first.overrides, demos, first.run.threads, first.run.precision,
                              resolve_device(first.run.device), steps=steps)
         params = get_algo(algo).make_config(get_task(task), first.overrides)
         each = trial_seconds(rates, params, first.run.steps, first.run.eval_every, first.run.eval_episodes)
-        durations += [each] * len(members)
-        rows.append((algo, task, variant, len(members), rates, each, time.perf_counter() - started))
+        durations += [each] * count
+        rows.append((algo, task, variant, count, rates, each, time.perf_counter() - started))
     slots = max((os.cpu_count() or 1) // max(trial_cpus, 1), 1)
     log("")
     log("| algorithm | task | variant | trials | env steps/s | pre-train steps/s | eval steps/s | per trial |")
