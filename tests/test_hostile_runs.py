@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -193,6 +194,78 @@ def sweep_file(tmp_path: Path, name: str = "s", **changes) -> Path:
     path.write_text(yaml.safe_dump({"name": name, "algorithms": ["td3"], "tasks": ["Hopper-v5"], "demos": ["none"],
                                     "seeds": [1], "budget": "smoke", **changes}))
     return path
+
+
+@pytest.mark.parametrize("owner, needle", [
+    ({"name": "s", "source": "/elsewhere/s.yaml"}, "belongs to sweep 's' of /elsewhere/s.yaml, not to 's' of"),
+    ({"name": "other"}, "belongs to sweep 'other' of None, not to 's' of"),
+])
+def test_sweep_resume_refuses_the_sweep_json_of_another_sweep(capsys, tmp_path, owner, needle):
+    sweep = sweep_file(tmp_path)
+    state = tmp_path / "results" / "s" / "sweep.json"
+    state.parent.mkdir(parents=True)
+    state.write_text(json.dumps({**owner, "budget": "smoke", "trials": []}))
+    refused(capsys, ["sweep", str(sweep), "--storage", str(tmp_path / "results"), "--resume", "--no-tracking"],
+            [tmp_path], str(state), needle, "another --storage")
+
+
+def test_a_sweep_json_names_its_file_by_any_path_to_it(tmp_path, monkeypatch):
+    from harness.sweep.driver import check_owner
+    from harness.sweep.grid import load_sweep
+
+    monkeypatch.chdir(tmp_path)
+    sweep = load_sweep(str(sweep_file(tmp_path)))
+    check_owner({"name": "s", "source": "s.yaml"}, sweep, tmp_path / "sweep.json")  # relative, same file
+    check_owner({"budget": "smoke", "trials": []}, sweep, tmp_path / "sweep.json")  # written before the keys
+    shipped = load_sweep("ablation_ratio")  # a shipped sweep, seen from another checkout
+    check_owner({"name": "ablation_ratio", "source": "/old/checkout/sweeps/ablation_ratio.yaml"}, shipped,
+                tmp_path / "sweep.json")
+
+
+def test_an_address_where_no_cluster_answers_fails_at_once_writing_nothing(capsys, tmp_path):
+    start = time.perf_counter()
+    refused(capsys, ["sweep", str(sweep_file(tmp_path)), "--storage", str(tmp_path / "results"),
+                     "--address", "127.0.0.1:1"], [tmp_path],
+            "--address 127.0.0.1:1: no Ray cluster answers there", "ray start --head")
+    assert time.perf_counter() - start < 30
+    assert not (tmp_path / "results").exists(), "no sweep.json, no MLflow store"
+
+
+def test_an_address_that_never_answers_fails_within_the_deadline(capsys, tmp_path, monkeypatch):
+    import socket
+
+    from harness.sweep import driver
+
+    monkeypatch.setattr(driver, "CONNECT_SECONDS", 3)
+    monkeypatch.setattr(driver.subprocess, "run", _hang)
+    with socket.socket() as silent:  # takes connections, never speaks
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        address = f"127.0.0.1:{silent.getsockname()[1]}"
+        refused(capsys, ["sweep", str(sweep_file(tmp_path)), "--storage", str(tmp_path / "results"),
+                         "--address", address], [tmp_path], f"--address {address}: no Ray cluster answered there "
+                                                            "within 3 s")
+    assert not (tmp_path / "results").exists()
+
+
+def _hang(*args, timeout, **kwargs):
+    """``subprocess.run`` of a Ray connection that hangs (as Ray does against a silent port)."""
+    time.sleep(0.1)
+    raise subprocess.TimeoutExpired(args[0], timeout)
+
+
+def test_a_gpu_trial_on_a_machine_without_gpus_is_refused_up_front(capsys, tmp_path, monkeypatch):
+    import ray
+
+    calls = []
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", lambda **kwargs: calls.append("init"))
+    monkeypatch.setattr(ray, "cluster_resources", lambda: {"CPU": 2.0})  # what Ray sees here: no GPU
+    monkeypatch.setattr(ray, "shutdown", lambda: calls.append("shutdown"))
+    refused(capsys, ["sweep", str(sweep_file(tmp_path, resources={"cpu": 1, "gpu": 0.5})),
+                     "--storage", str(tmp_path / "results")], [tmp_path],
+            "a trial needs 0.5 GPU (resources.gpu) but this machine has none")
+    assert calls == ["init", "shutdown"] and not (tmp_path / "results").exists()
 
 
 def test_estimate_of_a_huge_grid_fails_fast_with_its_size(capsys, tmp_path):

@@ -63,3 +63,41 @@ def test_resume_with_track_continues_the_same_run_without_logging_a_row_twice(ca
     # uninterrupted run, so metrics.csv drops it on resume; MLflow, which cannot delete a
     # metric step, keeps it. Every other step is the CSV's.
     assert steps == sorted({int(r["step"]) for r in rows_of(out)} | {250})
+
+
+def test_a_damaged_tracking_store_never_stops_the_run(capsys, tmp_path, demos_dir, monkeypatch):
+    """A corrupt mlflow_run.json: one warning, the run found again by its tags; a deleted
+    mlflow.db (the next `harness run`, a new process): one warning, a new MLflow run that gets
+    every row of metrics.csv. Training results are the data; tracking is a view of them."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    out = tmp_path / "runs" / "r"
+    tracked_run(capsys, out, demos_dir, "--steps", "250")
+    (out / "mlflow_run.json").write_text('{"run_id": ')
+    code, _, err = run_cli(capsys, "run", "--resume", str(out), "--steps", "400", "--no-progress", "--track")
+    assert code == 0, err
+    warnings = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "mlflow_run.json cannot be read" in warnings[0], err
+    client = client_of(out.parent)
+    [run] = client.search_runs([client.get_experiment_by_name("runs").experiment_id])
+    assert run.info.status == "FINISHED"
+
+    (out.parent / "mlflow.db").unlink()
+    script = ("import json, os, sys; from harness.cli import main; code = main(sys.argv[1:]); "
+              "from mlflow.tracking import MlflowClient; c = MlflowClient(os.environ['STORE']); "
+              "runs = c.search_runs([c.get_experiment_by_name('runs').experiment_id]); "
+              "print(json.dumps([code, [[r.info.status, [m.step for m in c.get_metric_history(r.info.run_id, "
+              "'eval/return_mean')]] for r in runs]]))")
+    resumed = subprocess.run([sys.executable, "-c", script, "run", "--resume", str(out), "--steps", "600",
+                              "--no-progress", "--track"], capture_output=True, text=True, timeout=600,
+                             env={**os.environ, "STORE": f"sqlite:///{out.parent.resolve() / 'mlflow.db'}"})
+    assert resumed.returncode == 0, resumed.stderr
+    code, runs = json.loads(resumed.stdout.strip().splitlines()[-1])
+    warnings = [line for line in resumed.stderr.splitlines() if line.startswith("warning:")]
+    assert code == 0 and len(warnings) == 1 and "is not in" in warnings[0], resumed.stderr
+    assert [status for status, _ in runs] == ["FINISHED"]
+    assert runs[0][1] == [int(r["step"]) for r in rows_of(out)]

@@ -20,10 +20,14 @@ from __future__ import annotations
 
 import contextlib
 import importlib.metadata
+import importlib.resources
 import json
 import logging
 import os
 import platform
+import signal
+import socket
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -43,11 +47,13 @@ from harness.errors import HarnessError
 from harness.files import atomic_write_bytes
 from harness.locks import locked
 from harness.rundir import SWEEP_FILE, is_finished, read_status, trial_dir
+from harness.sweep import stop
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, select
 from harness.sweep.progress import ProgressView
 from harness.sweep.state import read_state
-from harness.sweep.tracking import end_sweep_run, git_commit, start_sweep_run, ui_command
+from harness.sweep.stop import stop_on_signals
+from harness.sweep.tracking import end_sweep_run, first_line, git_commit, start_sweep_run, ui_command, warn
 from harness.sweep.worker import demos_key, run_trial, trial_memory, tune_trial_id
 from harness.tasks import get_task
 
@@ -89,9 +95,15 @@ class SweepOutcome:
     finished: list[str]
     failed: dict[str, str]
     unfinished: list[str]
+    interrupted: int | None = None
+    """the signal that stopped the launch (``stop.py``), if one did"""
 
     @property
     def exit_code(self) -> int:
+        """128 + the signal of a launch stopped with trials unfinished (130 SIGINT, 143 SIGTERM),
+        else 1 if a trial failed, 130 if some are unfinished, 0."""
+        if self.interrupted is not None and self.unfinished:
+            return 128 + self.interrupted
         return 1 if self.failed else 130 if self.unfinished else 0
 
 
@@ -146,6 +158,7 @@ def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, 
         if not state_path.exists():
             raise SweepError(f"nothing to resume: {state_path} does not exist (start the sweep without --resume)")
         state = read_state(state_path)
+        check_owner(state, sweep, state_path)
         if options.budget and options.budget != state["budget"]:
             raise SweepError(f"{sweep_dir} ran with --budget {state['budget']}; resume it with that budget "
                              f"or start a new sweep in another --storage")
@@ -179,6 +192,31 @@ def plan(sweep: Any, sweep_dir: Path, options: SweepOptions) -> tuple[dict[str, 
         resources={"cpu": sweep.resources.cpu, "gpu": sweep.resources.gpu},
     )
     return state, trials
+
+
+def check_owner(state: dict[str, Any], sweep: Any, state_path: Path) -> None:
+    """Refuse to resume a ``sweep.json`` another sweep wrote (another name, or another file of the
+    same name): its trials would run with that sweep's settings. A state without the keys (written
+    by hand, or before they were recorded) is taken as it is."""
+    name, source = state.get("name"), state.get("source")
+    other_name = name is not None and name != sweep.name
+    other_source = source is not None and not same_source(str(source), sweep.source)
+    if other_name or other_source:
+        raise SweepError(f"cannot resume: {state_path} belongs to sweep {name!r} of {source}, not to {sweep.name!r} "
+                         f"of {sweep.source}; resume it with that sweep file, or start this one in another --storage")
+
+
+def same_source(stored: str, current: str) -> bool:
+    """Whether two sweep-file paths name one file: the same path resolved, or a shipped sweep
+    (``sweeps/NAME.yaml``) seen from another checkout or install."""
+    a, b = Path(stored), Path(current)
+    with contextlib.suppress(OSError, RuntimeError):
+        if a.resolve() == b.resolve():
+            return True
+    shipped = Path(str(importlib.resources.files("sweeps")))
+    with contextlib.suppress(OSError, RuntimeError):
+        return a.name == b.name and a.parent.name == shipped.name and b.resolve().parent == shipped.resolve()
+    return False
 
 
 def emulated_bf16_note(trials: list[Trial]) -> str | None:
@@ -227,21 +265,62 @@ def prepare_demos(trials: list[Trial], options: SweepOptions) -> dict[str, Demon
     return sets
 
 
-def start_ray(options: SweepOptions, trial_cpus: int) -> bool:
-    """Connect to ``--address``, or start Ray here. False when Ray was already running (tests)."""
+CONNECT_SECONDS = 30
+"""how long ``--address`` may take to answer before the sweep gives up"""
+
+
+def start_ray(options: SweepOptions, trial_cpus: int, trial_gpus: float = 0) -> bool:
+    """Connect to ``--address``, or start Ray here. False when Ray was already running (tests).
+    Fails in one line, within about ``CONNECT_SECONDS``, where the cluster cannot be reached, and
+    where this machine lacks the CPUs or GPUs one trial needs (Ray would wait for them forever)."""
     if ray.is_initialized():
         return False
     quiet = {"logging_level": logging.WARNING, "log_to_driver": True}
     address = options.address or os.environ.get("RAY_ADDRESS")  # set by `ray job submit`
     if address:
-        ray.init(address=address, **quiet)
+        connect(address, quiet)
     else:  # "local": a new Ray for this process, never another user's cluster on the machine
         if trial_cpus > (os.cpu_count() or 1):
             raise SweepError(f"a trial needs {trial_cpus} CPUs (resources.cpu) but this machine has "
                              f"{os.cpu_count()}; lower it, or run on a cluster with --address")
         ray.init(address="local", num_cpus=os.cpu_count(), include_dashboard=False,
                  object_store_memory=OBJECT_STORE_BYTES, **quiet)
+        gpus = ray.cluster_resources().get("GPU", 0)
+        if trial_gpus > gpus:
+            ray.shutdown()
+            raise SweepError(f"a trial needs {trial_gpus:g} GPU (resources.gpu) but this machine has "
+                             f"{'none' if not gpus else f'{gpus:g}'} that Ray sees; set resources.gpu to 0, or run "
+                             "on a cluster with GPUs (--address)")
     return True
+
+
+def connect(address: str, quiet: dict[str, Any]) -> None:
+    """``ray.init(address)``, refused in one line where no cluster answers (Ray itself retries for
+    minutes): a TCP probe first, which fails at once on a refused or unreachable port, then a trial
+    connection in a child process under a deadline (a port that takes the connection but is no
+    Ray cluster blocks inside Ray, where no signal reaches it)."""
+    target = address.split("://", 1)[-1]
+    if address not in ("auto", "local") and ":" in target:
+        host, _, port = target.rpartition(":")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_SECONDS / 3):
+                pass
+        except (OSError, ValueError) as e:
+            reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e) or type(e).__name__
+            raise SweepError(f"--address {address}: no Ray cluster answers there ({reason}); start one with "
+                             "`ray start --head`, or check the address") from None
+    probe = "import logging, sys, ray; ray.init(address=sys.argv[1], logging_level=logging.ERROR); ray.shutdown()"
+    try:
+        trial = subprocess.run([sys.executable, "-c", probe, address], capture_output=True, text=True,
+                               timeout=CONNECT_SECONDS, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        raise SweepError(f"--address {address}: no Ray cluster answered there within {CONNECT_SECONDS} s; start "
+                         "one with `ray start --head`, or check the address") from None
+    if trial.returncode != 0:
+        lines = [line for line in trial.stderr.splitlines() if line.strip() and not line.startswith((" ", "["))]
+        raise SweepError(f"--address {address}: cannot connect to the Ray cluster "
+                         f"({(lines[-1] if lines else f'exit {trial.returncode}')[:300]})")
+    ray.init(address=address, **quiet)
 
 
 def run_sweep(name: str, options: SweepOptions) -> SweepOutcome:
@@ -255,8 +334,20 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     state, trials = plan(sweep, sweep_dir, options)
     finished_before = [t for t in trials if is_finished(trial_dir(sweep_dir, t.trial_id), t.run.steps)]
     pending = [t for t in trials if t not in finished_before]
-    # Before anything is written: a sweep refused for missing demos leaves nothing behind.
+    # Before anything is written: a sweep refused for missing demos, an unreachable cluster or
+    # resources this machine lacks leaves nothing behind (no sweep.json "running", no MLflow run).
     demo_sets = prepare_demos(pending, options) if pending else {}
+    started_here = start_ray(options, sweep.resources.cpu, sweep.resources.gpu) if pending else False
+    try:
+        return _launch(name, sweep, sweep_dir, options, state, trials, finished_before, pending, demo_sets)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _launch(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions, state: dict[str, Any],
+            trials: list[Trial], finished_before: list[Trial], pending: list[Trial],
+            demo_sets: dict[str, Demonstrations]) -> SweepOutcome:
     print(f"sweep {sweep.name}: {len(trials)} trials, budget {state['budget']}", file=sys.stderr)
     if state["reduced"]:
         print(f"  REDUCED BUDGET, not the paper's: {state['budget_summary']}", file=sys.stderr)
@@ -282,21 +373,28 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     if options.tracking:
         tags = {"sweep": sweep.name, "budget": state["budget"], "reduced": str(state["reduced"]),
                 "git_commit": state.get("git_commit") or ""}
-        tracking = start_sweep_run(sweep_dir, sweep.name, tags, state.get("mlflow"))
-        state["mlflow"] = tracking
-        _write_state(sweep_dir, state)
-        print(f"  MLflow: {ui_command(tracking['uri'])}", file=sys.stderr)
+        try:
+            tracking = start_sweep_run(sweep_dir, sweep.name, tags, state.get("mlflow"))
+        except Exception as e:  # noqa: BLE001 - a damaged store: the trials train untracked
+            warn(f"MLflow tracking is off for this launch ({first_line(e)}); the trials' run directories keep "
+                 "every row")
+        else:
+            state["mlflow"] = tracking
+            _write_state(sweep_dir, state)
+            print(f"  MLflow: {ui_command(tracking['uri'])}", file=sys.stderr)
 
-    started_here = start_ray(options, sweep.resources.cpu)
     state["hardware"] = hardware()
     launch = {"started": _now(), "trials": len(pending)}
     t0 = time.time()
-    try:
-        grid = _fit(sweep, sweep_dir, state, pending, len(finished_before), tracking, options, demo_sets)
-    finally:
-        if started_here:
-            ray.shutdown()
+    grid: Any = []
+    with stop_on_signals(sweep_dir) as stop:  # SIGINT / SIGTERM: trials save at their next step
+        try:
+            grid = _fit(sweep, sweep_dir, state, pending, len(finished_before), tracking, options, demo_sets)
+        except KeyboardInterrupt:  # a second signal: the trials keep their last checkpoints
+            stop.signum = stop.signum or signal.SIGINT
     launch.update(ended=_now(), wall_time=round(time.time() - t0, 1))
+    if stop.signum is not None:
+        launch["interrupted"] = signal.Signals(stop.signum).name
 
     # What happened, read back from the run directories (the source of truth).
     errors = {}
@@ -324,8 +422,16 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     state["status"] = sweep_status(state, bool(failed))
     _write_state(sweep_dir, state)
     if tracking is not None:
-        end_sweep_run(tracking, {"finished": "FINISHED", "failed": "FAILED"}.get(state["status"], "KILLED"))
+        try:
+            end_sweep_run(tracking, {"finished": "FINISHED", "failed": "FAILED"}.get(state["status"], "KILLED"))
+        except Exception as e:  # noqa: BLE001 - the sweep's results are in place; only its view is behind
+            warn(f"the sweep's MLflow run could not be ended ({first_line(e)})")
 
+    if stop.signum is not None:
+        saved = {t.trial_id: statuses[t.trial_id]["step"] for t in pending if t.trial_id in unfinished}
+        print(f"sweep {sweep.name}: stopped by {signal.Signals(stop.signum).name}; saved "
+              + (", ".join(f"{tid} at step {step}" for tid, step in saved.items() if step) or "nothing new")
+              + f" ({sweep_dir / 'trials'}, status.json of each)", file=sys.stderr)
     print(f"sweep {sweep.name}: {len(finished)}/{len(trials)} finished, {len(failed)} failed, "
           f"{len(unfinished)} unfinished ({launch['wall_time']:.0f} s)", file=sys.stderr)
     for tid, error in failed.items():
@@ -333,7 +439,7 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     if failed or unfinished:
         print(f"  continue with: harness sweep {name} --resume --storage {options.storage}", file=sys.stderr)
     print(f"  report: harness report {sweep.name} --storage {options.storage}", file=sys.stderr)
-    return SweepOutcome(sweep_dir, finished, failed, unfinished)
+    return SweepOutcome(sweep_dir, finished, failed, unfinished, interrupted=stop.signum)
 
 
 def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial], done_before: int,
@@ -342,6 +448,10 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
     if sweep.resources.cpu > cpus:  # an autoscaling cluster may still grow: say so, let Ray wait
         print(f"  warning: a trial needs {sweep.resources.cpu} CPUs (resources.cpu) but the Ray cluster has "
               f"{cpus:g} now; trials stay pending until a node has that many", file=sys.stderr)
+    gpus = ray.cluster_resources().get("GPU", 0)
+    if sweep.resources.gpu > gpus:  # (a machine of its own without them was refused: start_ray)
+        print(f"  warning: a trial needs {sweep.resources.gpu:g} GPU (resources.gpu) but the Ray cluster has "
+              f"{gpus:g} now; trials stay pending until a node with a GPU joins", file=sys.stderr)
     settings = {"sweep": sweep.name, "sweep_dir": str(sweep_dir), "budget": state["budget"],
                 "reduced": state["reduced"], "git_commit": state.get("git_commit"), "tracking": tracking,
                 **{k: list(v) for k, v in options.test_failures.items()}}
@@ -349,7 +459,7 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
     view = ProgressView(
         title,
         {t.trial_id: (t.run.steps, int(read_status(trial_dir(sweep_dir, t.trial_id))["step"])) for t in pending},
-        already_done=done_before, refresh=options.refresh,
+        already_done=done_before, refresh=options.refresh, stopping=lambda: stop.requested(sweep_dir) is not None,
     )
     # A failing trial is shown in the progress table and the closing summary (one line each);
     # Tune's own ERROR log line with its traceback would repeat it raw on the console.

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 from ray.tune import Callback
@@ -30,8 +31,11 @@ class ProgressView(Callback):
     ``already_done``: trials of the sweep finished in earlier launches."""
 
     def __init__(self, title: str, trials: dict[str, tuple[int, int]], already_done: int = 0,
-                 refresh: float = 10.0):
+                 refresh: float = 10.0, stopping: Callable[[], bool] | None = None):
         self.title = title
+        self.stopping = stopping
+        """whether the sweep is being stopped (``stop.py``): a trial that ends then is "stopped"
+        at its step, not done"""
         self.steps = {t: s for t, (s, _) in trials.items()}
         self.start_step = {t: s0 for t, (_, s0) in trials.items()}
         self.step = dict(self.start_step)
@@ -65,6 +69,10 @@ class ProgressView(Callback):
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         tid = tune_trial_id(trial)
+        if self.stopping is not None and self.stopping():
+            self.status[tid] = "stopped"
+            self.print_table(force=True)
+            return
         self.status[tid] = "done"
         self.step[tid] = self.steps[tid]
         self.finished_order.append(tid)
@@ -84,23 +92,25 @@ class ProgressView(Callback):
     # -------------------------------------------------------------- the table
     def eta(self) -> float | None:
         made = sum(self.step[t] - self.start_step[t] for t in self.step)
-        left = sum(self.steps[t] - self.step[t] for t in self.step if self.status[t] not in ("done", "failed"))
+        left = sum(self.steps[t] - self.step[t] for t in self.step
+                   if self.status[t] not in ("done", "failed", "stopped"))
         elapsed = time.time() - self.started
         if made <= 0 or elapsed <= 0:
             return None
         return left / (made / elapsed)
 
     def lines(self) -> list[str]:
-        counts = {s: 0 for s in ("pending", "running", "retrying", "done", "failed")}
+        counts = {s: 0 for s in ("pending", "running", "retrying", "done", "failed", "stopped")}
         for s in self.status.values():
             counts[s] += 1
         total = len(self.status) + self.already_done
         done = counts["done"] + self.already_done
         eta = self.eta()
         head = (f"{self.title} · {done}/{total} done, {counts['running'] + counts['retrying']} running, "
-                f"{counts['pending']} pending, {counts['failed']} failed · "
+                f"{counts['pending']} pending, {counts['failed']} failed"
+                + (f", {counts['stopped']} stopped" if counts["stopped"] else "") + " · "
                 f"{_clock(time.time() - self.started)} elapsed · ETA {_clock(eta) if eta is not None else '—'}")
-        shown = [t for t, s in self.status.items() if s in ("running", "retrying", "failed")]
+        shown = [t for t, s in self.status.items() if s in ("running", "retrying", "failed", "stopped")]
         shown += self.finished_order[-SHOW_DONE:]
         if not shown:
             return [head]

@@ -16,6 +16,11 @@ that run (or, if it died before writing the file, finds it by its tags), and sin
 replays from its checkpoint, rows already in MLflow come again: ``log_row`` skips every step at
 or below the last one MLflow holds, so no run and no metric step is ever logged twice.
 
+Tracking is a view of the run directories, never a reason for training to stop: an unreadable
+``mlflow_run.json``, a run or a whole store that is gone (a deleted ``mlflow.db``), or a store
+that fails while a trial trains is one warning; the trial gets a new run (which is given the rows
+``metrics.csv`` holds) or goes on untracked. The sweep's own parent run likewise.
+
 MLflow is imported only inside these functions: ``harness run`` and the sweep's schema never
 pay for it.
 """
@@ -27,14 +32,16 @@ import logging
 import math
 import os
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from harness import validate
 from harness.config import read_yaml
 from harness.files import atomic_write_bytes
-from harness.rundir import ACTOR_FILE, CONFIG_FILE
+from harness.rundir import ACTOR_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog
 
 RUN_FILE = "mlflow_run.json"
 DB_FILE = "mlflow.db"
@@ -75,6 +82,15 @@ def _retry(call: Callable[[], T], attempts: int = 8) -> T:
                 raise
             time.sleep(0.2 * 2**attempt)
     raise AssertionError("unreachable")
+
+
+def _number(text: Any) -> float | int | None:
+    """A ``metrics.csv`` cell as a number (``step`` as an int); None for a blank or a word."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return int(value) if value.is_integer() and "." not in str(text) and "e" not in str(text).lower() else value
 
 
 def _client(uri: str):
@@ -132,16 +148,46 @@ def flatten(config: dict[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+def warn(message: str) -> None:
+    """One line on stderr (a trial's reaches the driver's console through Ray)."""
+    print(f"warning: {' '.join(message.split())}", file=sys.stderr, flush=True)
+
+
+def first_line(error: BaseException) -> str:
+    """An error's message in one short line (SQLAlchemy's first line can be a note about itself)."""
+    lines = [line for line in str(error).strip().splitlines() if line and not line.startswith("(raised as")]
+    return (lines or [type(error).__name__])[0][:300]
+
+
+def open_tracker(info: dict[str, str], run_dir: Path, tags: dict[str, str]) -> TrialTracker | None:
+    """The trial's ``TrialTracker``, or None, with one warning, where MLflow cannot be reached or
+    written: tracking is a view of the run directory, and training goes on without it."""
+    try:
+        return TrialTracker(info, run_dir, tags)
+    except Exception as e:  # noqa: BLE001 - whatever the store's failure, the run's files hold the data
+        warn(f"MLflow tracking of {tags.get('trial_id', run_dir)} is off ({first_line(e)}); the run trains on "
+             f"and {Path(run_dir) / METRICS_FILE} keeps every row")
+        return None
+
+
 class TrialTracker:
     """The MLflow run of one trial, created once and continued by every retry and resume.
-    ``info`` without a ``parent_run_id`` tracks a run of its own (``harness run --track``)."""
+    ``info`` without a ``parent_run_id`` tracks a run of its own (``harness run --track``).
+
+    A run that cannot be continued (``mlflow_run.json`` unreadable, its run gone from the store,
+    e.g. a deleted ``mlflow.db``) is replaced by a new one, with one warning, which gets the rows
+    ``metrics.csv`` already holds. After a failure while training, the tracker warns once and
+    logs nothing more: the training never stops for its view."""
 
     def __init__(self, info: dict[str, str], run_dir: Path, tags: dict[str, str]):
         from mlflow.entities import Param
 
         self.client = _client(info["uri"])
         self.run_dir = Path(run_dir)
-        self.run_id = self._existing_run(info, tags["trial_id"])
+        self.trial_id = tags["trial_id"]
+        self.broken = False
+        self.run_id, recorded = self._existing_run(info, tags["trial_id"])
+        backfill = False
         if self.run_id is None:
             all_tags = {**tags, "mlflow.runName": tags["trial_id"]}
             if info.get("parent_run_id"):
@@ -154,29 +200,64 @@ class TrialTracker:
             params = [Param(k, v[:6000]) for k, v in flatten(read_yaml(self.run_dir / CONFIG_FILE)).items()]
             for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
                 _retry(lambda chunk=params[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))
-            atomic_write_bytes(self.run_dir / RUN_FILE, json.dumps(
-                {"run_id": self.run_id, "uri": info["uri"], "experiment_id": info["experiment_id"]}).encode())
+            backfill = True
         else:
             _retry(lambda: self.client.update_run(self.run_id, status="RUNNING"))
+        if not recorded:  # new, or found by its tags: the next resume finds it by the file
+            atomic_write_bytes(self.run_dir / RUN_FILE, json.dumps(
+                {"run_id": self.run_id, "uri": info["uri"], "experiment_id": info["experiment_id"]}).encode())
         history = _retry(lambda: self.client.get_metric_history(self.run_id, PROGRESS_KEY))
         self.last_step = max((m.step for m in history), default=-1)
         """the last environment step MLflow holds a row for: replayed rows up to it are skipped"""
+        if backfill:  # a new run of a run directory that has rows already (its earlier run was lost)
+            for row in MetricsLog(self.run_dir / METRICS_FILE).read():
+                self._log({k: _number(v) for k, v in row.items() if _number(v) is not None})
 
-    def _existing_run(self, info: dict[str, str], trial_id: str) -> str | None:
+    def _existing_run(self, info: dict[str, str], trial_id: str) -> tuple[str | None, bool]:
+        """The trial's MLflow run id (None: it has none yet), and whether ``mlflow_run.json``
+        names it."""
         path = self.run_dir / RUN_FILE
         if path.exists():
-            stored = json.loads(path.read_text())
-            if stored.get("uri") == info["uri"]:
-                return stored["run_id"]
+            try:
+                stored = validate.mapping(json.loads(path.read_text()), str(path))
+                run_id = stored["run_id"]
+                if not isinstance(run_id, str):
+                    raise TypeError(f"run_id {run_id!r} is not a run id")
+            except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, validate.CorruptFile) as e:
+                warn(f"{path} cannot be read ({first_line(e)}); the trial's MLflow run is looked up by its tags")
+            else:
+                if stored.get("uri") == info["uri"]:
+                    try:
+                        _retry(lambda: self.client.get_run(run_id))
+                        return run_id, True
+                    except Exception as e:  # noqa: BLE001 - MlflowException: RESOURCE_DOES_NOT_EXIST
+                        warn(f"MLflow run {run_id} of {path} is not in {info['uri']} ({first_line(e)}); "
+                             "the trial is logged to a new run")
         # Died between creating the run and writing the file: find the run by its tags.
         query = f"tags.trial_id = '{trial_id}'"
         if info.get("parent_run_id"):
             query += f" and tags.`mlflow.parentRunId` = '{info['parent_run_id']}'"
         runs = _retry(lambda: self.client.search_runs([info["experiment_id"]], filter_string=query))
-        return runs[0].info.run_id if runs else None
+        return (runs[0].info.run_id if runs else None), False
+
+    def _guarded(self, what: str, call: Callable[[], T]) -> T | None:
+        """``call``, or (after a failure, with one warning) nothing from then on."""
+        if self.broken:
+            return None
+        try:
+            return call()
+        except Exception as e:  # noqa: BLE001 - the store's failure must not end the training
+            self.broken = True
+            warn(f"MLflow tracking of {self.trial_id} stopped ({what}: {first_line(e)}); the run trains on and "
+                 f"{self.run_dir / METRICS_FILE} keeps every row")
+            return None
 
     def log_row(self, row: dict[str, Any]) -> bool:
-        """One evaluation row as one metric step; False when MLflow already has it (a replay)."""
+        """One evaluation row as one metric step; False when MLflow already has it (a replay)
+        or tracking has stopped."""
+        return bool(self._guarded("logging a row", lambda: self._log(row)))
+
+    def _log(self, row: dict[str, Any]) -> bool:
         from mlflow.entities import Metric
 
         step = int(row["step"])
@@ -192,10 +273,13 @@ class TrialTracker:
         return True
 
     def finish(self) -> None:
-        for name in (CONFIG_FILE, ACTOR_FILE):
-            if (self.run_dir / name).exists():
-                _retry(lambda n=name: self.client.log_artifact(self.run_id, str(self.run_dir / n)))
-        _retry(lambda: self.client.set_terminated(self.run_id, "FINISHED"))
+        def finish() -> None:
+            for name in (CONFIG_FILE, ACTOR_FILE):
+                if (self.run_dir / name).exists():
+                    _retry(lambda n=name: self.client.log_artifact(self.run_id, str(self.run_dir / n)))
+            _retry(lambda: self.client.set_terminated(self.run_id, "FINISHED"))
+
+        self._guarded("finishing", finish)
 
     def interrupted(self, note: str) -> None:
         """The run was stopped by a signal after saving (``trainer.Interrupted``): KILLED, not

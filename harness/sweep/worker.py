@@ -6,7 +6,9 @@ crash, a ``--resume`` of the sweep, a trial moved to another node of a shared fi
 a trial continues from its last checkpoint instead of starting over. Each evaluation row goes
 to Tune (progress) and to MLflow (``tracking.TrialTracker``, which skips rows it already has);
 each checkpoint is reported to Tune as a small checkpoint naming the run directory and step,
-which lets ``FailureConfig`` retry the trial (the run directory holds the real state).
+which lets ``FailureConfig`` retry the trial (the run directory holds the real state). A stop of
+the sweep (``stop.py``) makes the trial save a checkpoint at its next step and return. MLflow is a
+view of the run directory: a tracking failure is one warning, and the trial trains on.
 """
 
 from __future__ import annotations
@@ -26,10 +28,11 @@ from algorithms.buffers import transition_bytes
 from harness.files import atomic_write_bytes
 from harness.registry import get_algo
 from harness.rundir import CONFIG_FILE, TRIAL_FILE, trial_dir
+from harness.sweep import stop
 from harness.sweep.grid import Trial
-from harness.sweep.tracking import TrialTracker
+from harness.sweep.tracking import open_tracker
 from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.trainer import Interrupted, Trainer
 
 TUNE_CHECKPOINT_FILE = "run_checkpoint.json"
 PROGRESS_KEYS = ("step", "episodes", "eval/return_mean", "eval/return_std", "charts/sps")
@@ -96,6 +99,8 @@ def run_trial(config: dict[str, Any], demo_sets: dict[str, Demonstrations] | Non
     callbacks = {"progress": False, "on_evaluation": on_evaluation, "on_checkpoint": on_checkpoint,
                  "on_progress": on_progress,
                  "demos": (demo_sets or {}).get(demos_key(trial))}
+    if stop.requested(settings["sweep_dir"]) is not None:
+        return  # the sweep is stopping (stop.py): this trial starts in the next launch
     if (run_dir / CONFIG_FILE).exists():
         trainer = Trainer.resume(run_dir, steps=trial.run.steps, **callbacks)
     else:
@@ -107,13 +112,20 @@ def run_trial(config: dict[str, Any], demo_sets: dict[str, Demonstrations] | Non
     if settings.get("tracking"):
         tags = {k: str(v) for k, v in meta.items() if k not in ("overrides", "steps")}
         tags.update(git_commit=settings.get("git_commit") or "", reduced=str(settings.get("reduced")))
-        tracker = TrialTracker(settings["tracking"], run_dir, tags)
+        tracker = open_tracker(settings["tracking"], run_dir, tags)  # None (warned) if MLflow fails
+    end_watch = stop.watch(settings["sweep_dir"], trainer.request_stop)
     try:
         trainer.train()
+    except Interrupted as e:  # the sweep is stopping: saved at its step; not a failure to retry
+        if tracker is not None:
+            tracker.interrupted(e.saved())
+        return
     except BaseException as e:
         if tracker is not None:
             tracker.fail("".join(traceback.format_exception_only(type(e), e)).strip())
         raise
+    finally:
+        end_watch()
     if tracker is not None:
         tracker.finish()
 
