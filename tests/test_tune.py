@@ -258,6 +258,7 @@ def test_parallel_resume_continues_a_running_trial_with_its_parameters(tmp_path,
     study = tuning.study(resume=False)
     running = study.ask()  # as a killed process leaves it: asked, sampled, never told
     params = tuning.space.suggest(running, tuning.run.steps)
+    tuning.close()  # and, being dead, no longer holding the study's lock
     assert main(["tune", "ratio", *common, "--resume"]) == 0
     trials = study.trials
     assert [t.state.name for t in trials] == ["COMPLETE", "COMPLETE"]
@@ -276,6 +277,7 @@ def test_a_lambda_study_from_before_spaces_resumes(tmp_path):
     old.set_user_attr("settings", {**legacy, "task": "Hopper-v5", "fixed": tuning.fixed["Hopper-v5"]})
     assert tuning.study(resume=True).study_name == "lambda"
     assert tuning.run.precision == "fp32", "a study from before precision auto ran, and goes on, in fp32"
+    tuning.close()
     other = Tuning(TuneOptions(task="Hopper-v5", seeds=[10, 20], storage=str(tmp_path)))
     with pytest.raises(HarnessError, match=r"was tuned with other settings \(seeds: \[\[10\]\]\)"):
         other.study(resume=True)
