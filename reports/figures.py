@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import textwrap
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -17,14 +18,20 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from harness.tasks import TASKS
 from reports.load import DEMOS_ORDER, FINISHED, TASK_ORDER, SweepResults, method_sort_key, ordered
-from reports.stats import SCORES
-from reports.table1 import seed_mean_curve
+from reports.stats import POOLED, SCORES, t_interval
+from reports.table1 import PAPER_TABLE1, seed_curves
 
 PAGE = (11.69, 8.27)  # A4 landscape, inches
 PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"]
 REFERENCE_COLOR = "#d62728"  # A-SILfD (default) is always red
 ASILFD_RATIO = 0.25  # A-SILfD's default ratio α (algorithms/asilfd.py; not imported: it imports torch)
 OFF_SCALE = 1 / 3  # the basic-reward line is left off a panel whose data stay below this share of it
+PAPER_FIGURE4 = ("asilfd", "redq", "awac", "iql", "sail", "opolo", "dac")
+"""the algorithms of the paper's Figure 4: A-SILfD and its baselines table (REDQ, AWAC, IQL, SAIL,
+OPOLO, DAC); its Table 1 compares A-SILfD with REDQ, REDQ-BC and REDQ-LfD (``PAPER_TABLE1``)"""
+FENCE = 3.0
+"""a run's return lies outside a panel's y-range when it is more than FENCE × max(P90 − P10, the
+basic reward) beyond the panel's 10th–90th percentile of run returns"""
 
 
 def steps_formatter(value: float, _pos=None) -> str:
@@ -64,19 +71,58 @@ def panel_notes(trials: pd.DataFrame, has_evals: set[tuple[str, str]],
 
 
 SHORT_CURVE = 25  # evaluations; curves this short get a marker at each point
+RUN_LINE = "run"
+MEAN_LINE = "mean"
+BAND = "band"
+"""gids of a curve figure's artists: one thin line per run, the mean line, the t-interval band"""
+
+
+def run_band(evals: pd.DataFrame) -> pd.DataFrame:
+    """x, mean, low, high, n: at every grid step the mean over the runs that have a value there,
+    with its 95% Student-t interval (``reports.stats.t_interval``, the tables' interval; nan
+    bounds where one run has a value)."""
+    wide = seed_curves(evals)
+    rows = [t_interval(row.dropna().to_numpy()) for _, row in wide.iterrows()]
+    band = pd.DataFrame(rows, columns=["mean", "low", "high"])
+    return band.assign(x=wide.index.to_numpy(), n=wide.notna().sum(axis=1).to_numpy())[
+        ["x", "mean", "low", "high", "n"]]
+
+
+def robust_range(values: np.ndarray, scale: float) -> tuple[float, float]:
+    """The range of ``values`` that a diverging run does not set: of the values within ``FENCE`` ×
+    max(P90 − P10, ``scale``) of their 10th–90th percentile (nearest rank, so that one value among a
+    few does not move a percentile)."""
+    values = np.asarray(values, float)
+    values = values[np.isfinite(values)]
+    p10, p90 = np.percentile(values, [10, 90], method="nearest")
+    reach = FENCE * max(p90 - p10, scale)
+    inside = values[(values >= p10 - reach) & (values <= p90 + reach)]
+    return float(inside.min()), float(inside.max())
+
+
+def precision_text(trials: pd.DataFrame) -> str:
+    """The precision of a line's trials: 'bf16', or 'bf16 ×2, fp32 ×1' where they mix ('?': not recorded)."""
+    counts = trials.drop_duplicates("trial_id")["precision"].fillna("?").astype(str).value_counts().sort_index()
+    if len(counts) == 1:
+        return str(counts.index[0])
+    return ", ".join(f"{precision} ×{n}" for precision, n in counts.items())
 
 
 def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple], title: str,
                   notes: list[str] | None = None) -> Figure:
-    """A demos × task grid of panels; per panel one line per group (mean over seeds ±1 std).
+    """A demos × task grid of panels; per panel and group one thin line per run (seed) and the mean
+    over runs with its 95% t-interval band (``run_band``), on a y-range a diverging run does not set
+    (``robust_ylim``; a panel names the runs it cuts).
 
-    ``evals`` needs the columns group, demos, task, seed, x, return; ``trials`` (group, demos,
-    task, status) says what is missing or unfinished in each panel; ``groups`` lists
-    (group, legend label, colour) in legend order.
+    ``evals`` needs the columns group, demos, task, seed, x, return; ``trials`` (trial_id, group,
+    demos, task, status, and precision where known: the legend gives each group's) says what is
+    missing or unfinished in each panel; ``groups`` lists (group, legend label, colour) in legend order.
     """
     demos_rows = ordered(trials["demos"].unique(), DEMOS_ORDER)
     task_cols = ordered(trials["task"].unique(), TASK_ORDER)
     marks = panel_notes(trials, set(zip(evals["demos"], evals["task"])), {g: label for g, label, _ in groups})
+    legends = {g: f"{label} — {precision_text(trials[trials['group'] == g])}" if "precision" in trials else label
+               for g, label, _ in groups}
     fig = Figure(figsize=PAGE, layout="constrained")
     axes = np.atleast_2d(fig.subplots(len(demos_rows), len(task_cols), squeeze=False))
     handles = {}
@@ -84,32 +130,47 @@ def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple]
         for c, task in enumerate(task_cols):
             ax = axes[r, c]
             cell = evals[(evals["demos"] == demos) & (evals["task"] == task)]
-            top = -math.inf
+            basic = TASKS[task].basic_reward
+            runs = {}
             for group, label, color in groups:
                 part = cell[cell["group"] == group]
                 if part.empty:
                     continue
-                curve = seed_mean_curve(part)
-                std = curve["std"].fillna(0.0)
+                wide, band = seed_curves(part), run_band(part)
+                runs[label] = wide
+                for seed in wide.columns:
+                    ax.plot(wide.index, wide[seed], color=color, lw=0.6, alpha=0.35, gid=RUN_LINE, zorder=1)
                 # Markers on short curves, so that a single evaluation still shows as a point.
-                marker = "o" if len(curve) <= SHORT_CURVE else None
-                (line,) = ax.plot(curve["x"], curve["mean"], color=color, lw=1.6, label=label, marker=marker, ms=3)
-                ax.fill_between(curve["x"], curve["mean"] - std, curve["mean"] + std, color=color, alpha=0.18, lw=0)
-                handles[label] = line
-                top = max(top, float((curve["mean"] + std).max()))
-            basic = TASKS[task].basic_reward
+                marker = "o" if len(band) <= SHORT_CURVE else None
+                (line,) = ax.plot(band["x"], band["mean"], color=color, lw=1.6, label=legends[group], marker=marker,
+                                  ms=3, gid=MEAN_LINE, zorder=3)
+                ax.fill_between(band["x"], band["low"], band["high"], color=color, alpha=0.18, lw=0, gid=BAND,
+                                zorder=2)
+                handles[legends[group]] = line
             if cell.empty:
                 ax.text(0.5, 0.5, marks.get((demos, task), "no evaluations"), ha="center", va="center",
                         transform=ax.transAxes, color="0.4")
             else:
-                if (demos, task) in marks:
-                    ax.text(0.02, 0.03, marks[(demos, task)], ha="left", va="bottom", transform=ax.transAxes,
-                            fontsize=7, color="#a04000", bbox={"facecolor": "white", "alpha": 0.75, "lw": 0})
-                if top >= OFF_SCALE * basic:
+                low, high = robust_range(np.concatenate([w.to_numpy().ravel() for w in runs.values()]), basic)
+                if high >= OFF_SCALE * basic:
                     handles["basic reward"] = ax.axhline(basic, color="0.25", ls="--", lw=1.0, label="basic reward")
+                    low, high = min(low, basic), max(high, basic)
                 else:
                     ax.text(0.98, 0.97, f"basic reward {basic:.0f} off scale ↑", ha="right", va="top",
                             transform=ax.transAxes, fontsize=7, color="0.35")
+                pad = 0.05 * (high - low) or 0.05 * max(abs(high), 1.0)
+                low, high = low - pad, high + pad
+                ax.set_ylim(low, high)
+                cut = [f"{label} seed {seed}: {wide[seed].min():.3g} to {wide[seed].max():.3g}"
+                       for label, wide in runs.items() for seed in wide.columns
+                       if wide[seed].max() > high or wide[seed].min() < low]
+                if cut:
+                    ax.text(0.02, 0.97, "clipped (beyond the y-range):\n" + "\n".join(cut), ha="left", va="top",
+                            transform=ax.transAxes, fontsize=6.5, color="#a04000", gid="clipped",
+                            bbox={"facecolor": "white", "alpha": 0.75, "lw": 0})
+                if (demos, task) in marks:
+                    ax.text(0.02, 0.03, marks[(demos, task)], ha="left", va="bottom", transform=ax.transAxes,
+                            fontsize=7, color="#a04000", bbox={"facecolor": "white", "alpha": 0.75, "lw": 0})
             ax.xaxis.set_major_formatter(FuncFormatter(steps_formatter))
             ax.xaxis.set_major_locator(MaxNLocator(5))
             ax.yaxis.set_major_locator(MaxNLocator(5))
@@ -124,13 +185,28 @@ def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple]
                 ax.set_ylabel(f"{demos} demos\nevaluation return", fontsize=9)
             if r == len(demos_rows) - 1:
                 ax.set_xlabel("environment steps", fontsize=9)
-    labels = [label for _, label, _ in groups if label in handles]
+    labels = [legends[g] for g, _, _ in groups if legends[g] in handles]
     labels += ["basic reward"] if "basic reward" in handles else []
-    ncol = len(labels) if len(labels) <= 7 else math.ceil(len(labels) / 2)
-    fig.legend([handles[k] for k in labels], labels, loc="upper center", bbox_to_anchor=(0.5, 0.968),
+    ncol = len(labels) if len(labels) <= 6 else math.ceil(len(labels) / 2)
+    below_title = 0.028 * title.count("\n")
+    fig.legend([handles[k] for k in labels], labels, loc="upper center", bbox_to_anchor=(0.5, 0.968 - below_title),
                ncol=ncol, fontsize=9, frameon=False)
-    _title_and_notes(fig, title, notes or [], top=0.965 - 0.032 * math.ceil(len(labels) / ncol))
+    _title_and_notes(fig, title, notes or [], top=0.965 - below_title - 0.032 * math.ceil(len(labels) / ncol))
     return fig
+
+
+def paper_methods(methods: list[tuple[str, str, str]]) -> str:
+    """Which of (label, algo, variant) are the paper's Figure 4's methods and which its Table 1's
+    (the paper's configuration of each: default variants only)."""
+    kinds: dict[str, list[str]] = {}
+    for label, algo, variant in methods:
+        default = variant == "default"
+        kind = ("in the paper's Figure 4 and Table 1" if default and algo in PAPER_FIGURE4 and algo in PAPER_TABLE1
+                else "only in its Figure 4" if default and algo in PAPER_FIGURE4
+                else "only in its Table 1" if default and algo in PAPER_TABLE1 else "not in the paper")
+        kinds.setdefault(kind, []).append(label)
+    order = ("in the paper's Figure 4 and Table 1", "only in its Figure 4", "only in its Table 1", "not in the paper")
+    return "; ".join(f"{kind}: {', '.join(kinds[kind])}" for kind in order if kind in kinds)
 
 
 def _title_and_notes(fig: Figure, title: str, notes: list[str], note_size: float = 7.5, top: float = 0.965) -> None:
@@ -149,8 +225,11 @@ def figure4(results: SweepResults, colors: dict[str, str], notes: list[str]) -> 
     trials = results.by_demo_set(results.trials).assign(group=lambda f: f["method"])
     order = sorted(zip(trials["method"], trials["label"], trials["algo"], trials["variant"]),
                    key=lambda t: method_sort_key(t[2], t[3]))
-    groups = [(m, label, colors[m]) for m, label, _, _ in dict.fromkeys(order)]
-    return curves_figure(evals, trials, groups, "Figure 4: learning curves (mean over seeds, ±1 std)", notes)
+    methods = list(dict.fromkeys(order))
+    groups = [(m, label, colors[m]) for m, label, _, _ in methods]
+    title = ("Figure 4: learning curves (mean over runs, 95% t-interval; thin lines: runs)\n"
+             + paper_methods([(label, algo, variant) for _, label, algo, variant in methods]))
+    return curves_figure(evals, trials, groups, title, notes)
 
 
 def ablation(results: SweepResults, param: str, default: Any) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -202,25 +281,58 @@ def figure6(results: SweepResults, notes: list[str]) -> Figure | None:
 
 
 # ---------------------------------------------------------------------- statistics
-def _intervals(ax, labels: list[str], est, lo, hi, colors: list[str]) -> None:
+def _intervals(ax, labels: list[str], est, lo, hi, colors: list[str], breaks: Sequence[int] = ()) -> None:
+    """One bar per label, top to bottom, with a rule above each index in ``breaks`` (a new block)."""
     y = np.arange(len(labels))[::-1]
     ax.barh(y, np.asarray(hi) - np.asarray(lo), left=lo, height=0.55, color=colors, alpha=0.5)
     ax.scatter(est, y, marker="|", s=250, c="black", linewidths=2, zorder=3, clip_on=False)
-    ax.set_yticks(y, labels, fontsize=8)
+    ax.set_yticks(y, labels, fontsize=7 if len(labels) > 8 else 8)
     ax.tick_params(axis="x", labelsize=8)
     ax.grid(axis="x", alpha=0.3, lw=0.5)
     ax.set_ylim(-0.7, len(labels) - 0.3)
+    for i in breaks:
+        ax.axhline(len(labels) - i - 0.5, color="0.4", lw=0.8)
     low, high = float(np.nanmin([*lo, *est])), float(np.nanmax([*hi, *est]))
     pad = 0.08 * (high - low) or 0.05 * max(abs(high), 1e-3)
     ax.set_xlim(low - pad, high + pad)
 
 
+def _blocks(frame: pd.DataFrame) -> tuple[list[str], list[int]]:
+    """A by-task frame's stratum names (the demo set too where the frame has several; 'pooled
+    (N cells)' for ``POOLED`` rows) and the row indices where a stratum's block starts."""
+    several = frame.loc[frame["task"] != POOLED, "demos"].nunique() > 1
+    names = [f"pooled ({strata} cells)" if task == POOLED else f"{task} {demos}" if several else task
+             for task, demos, strata in zip(frame["task"], frame["demos"], frame["strata"])]
+    return names, [i for i in range(1, len(names)) if names[i] != names[i - 1]]
+
+
 def stats_figure(aggregate: pd.DataFrame, improvement: pd.DataFrame, colors: dict[str, str],
-                 notes: list[str]) -> Figure:
+                 notes: list[str], tasks: pd.DataFrame | None = None) -> Figure:
+    """Per score, a row of panels: with ``tasks`` (``stats.task_table``) first each method's mean
+    per task; then the pooled IQM and mean; last P(A-SILfD > Y), per task then pooled where
+    ``improvement`` is ``stats.improvement_by_task`` (``improvement_table``: pooled only). The
+    per-task values come first so that a pooled value cannot hide a reversal between tasks."""
+    if "task" not in improvement:
+        improvement = improvement.assign(task=POOLED, demos="")
+    first = 0 if tasks is None else 1
     fig = Figure(figsize=PAGE, layout="constrained")
-    axes = fig.subplots(len(SCORES), 3, squeeze=False)
+    axes = fig.subplots(len(SCORES), 3 + first, squeeze=False, width_ratios=[1.25] * first + [1, 1, 1.25])
     for r, score in enumerate(SCORES):
-        for c, statistic in enumerate(("IQM", "Mean")):
+        if tasks is not None:
+            ax = axes[r, 0]
+            # stable: methods keep their order within a task
+            part = tasks[tasks["score"] == score].sort_values(["task", "demos"], kind="stable").assign(strata=1)
+            if part.empty:
+                ax.set_axis_off()
+            else:
+                names, breaks = _blocks(part)
+                _intervals(ax, [f"{n} · {label} ({runs})" for n, label, runs in zip(names, part["label"],
+                                                                                    part["runs"])],
+                           part["estimate"], part["ci_low"], part["ci_high"],
+                           [colors.get(m, "0.5") for m in part["method"]], breaks)
+                ax.set_title(f"per task: mean {score} score (runs), 95% t", fontsize=10)
+                ax.set_xlabel("normalised score (÷ basic reward)", fontsize=8)
+        for c, statistic in enumerate(("IQM", "Mean"), start=first):
             ax = axes[r, c]
             part = aggregate[(aggregate["score"] == score) & (aggregate["statistic"] == statistic)]
             if part.empty:
@@ -232,11 +344,11 @@ def stats_figure(aggregate: pd.DataFrame, improvement: pd.DataFrame, colors: dic
                       zip(part["label"], part["runs"], part["strata"])]
             _intervals(ax, labels, part["estimate"], part["ci_low"], part["ci_high"],
                        [colors.get(m, "0.5") for m in part["method"]])
-            ax.set_title(f"{statistic} of {score} score", fontsize=10)
-            ax.set_xlabel("normalised score (÷ basic reward)", fontsize=8)
-            if c == 1:
+            ax.set_title(f"pooled {statistic}, {score}", fontsize=10)
+            ax.set_xlabel("normalised score", fontsize=8)
+            if c == first + 1:
                 ax.tick_params(labelleft=False)
-        ax = axes[r, 2]
+        ax = axes[r, first + 2]
         part = improvement[improvement["score"] == score]
         if part.empty:
             ax.text(0.5, 0.5, "P(A-SILfD > Y) needs finished runs of A-SILfD (default)\n"
@@ -244,13 +356,14 @@ def stats_figure(aggregate: pd.DataFrame, improvement: pd.DataFrame, colors: dic
                     ha="center", va="center", transform=ax.transAxes, fontsize=9)
             ax.set_axis_off()
             continue
-        _intervals(ax, part["other"].tolist(), part["probability"], part["ci_low"], part["ci_high"],
-                   [REFERENCE_COLOR] * len(part))
+        names, breaks = _blocks(part)
+        _intervals(ax, [f"{n} · {other}" for n, other in zip(names, part["other"])], part["probability"],
+                   part["ci_low"], part["ci_high"], [REFERENCE_COLOR] * len(part), breaks)
         ax.axvline(0.5, color="0.3", ls=":", lw=1)
         ax.set_xlim(-0.03, 1.03)
         ax.set_title(f"P({part['reference'].iloc[0]} > Y), {score} score", fontsize=10)
         ax.set_xlabel("probability of improvement", fontsize=8)
-    _title_and_notes(fig, "Aggregate statistics across tasks (95% stratified-bootstrap CIs)", notes)
+    _title_and_notes(fig, "Statistics per task, then pooled across tasks", notes)
     return fig
 
 

@@ -269,8 +269,11 @@ def curve_notes(results: SweepResults, table: pd.DataFrame) -> list[str]:
     notes = [f"Budget {results.budget:,} steps per trial" + (f" (REDUCED: the paper uses {PAPER_STEPS:,})"
                                                               if results.budget < PAPER_STEPS else "")
              + f"; {seeds.min()}" + ("" if seeds.min() == seeds.max() else f" to {seeds.max()}")
-             + f" seed{'' if seeds.max() == 1 else 's'} per line; bands ±1 std over seeds (ddof 1); evaluations "
-               "aligned to the grid step that scheduled them (docs/reports.md)."]
+             + f" seed{'' if seeds.max() == 1 else 's'} per line; a line is the mean over runs, its band the 95% "
+               "Student-t interval of that mean (the tables' interval; none for one run), thin lines each run; "
+               "evaluations aligned to the grid step that scheduled them. y-range: the runs' returns within "
+               f"{figures.FENCE:g} × max(P90 − P10, basic reward) of their 10th–90th percentile, and the basic "
+               "reward; a panel names a run beyond it (clipped) (docs/reports.md)."]
     if not table["complete"].all():
         notes.append("† a line whose trials have not all finished (see the metadata page): its later part may "
                      "average fewer seeds.")
@@ -301,6 +304,8 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     aggregate = stats.aggregate_table(scores, reps)
     # a method without demos (REDQ) is compared with A-SILfD under every demo set
     improvement = stats.improvement_table(results.by_demo_set(scores), reps)
+    by_task = stats.task_table(results.by_demo_set(scores))
+    improvement_by_task = stats.improvement_by_task(results.by_demo_set(scores), reps)
     curves, profiles = stats.curve_table(results, reps), stats.profile_table(scores, reps)
     report.table1, report.aggregate, report.improvement = table, aggregate, improvement
     methods = results.trials.drop_duplicates("method")
@@ -312,6 +317,11 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
         "bootstrap resamples of runs within each stratum; percentile intervals (docs/reports.md). "
         "IQM / mean of a method are over its own cells: compare methods over the same cells.",
     ]
+    page_notes = [
+        "Per task first: each method's mean score over its runs (in brackets) with the 95% Student-t interval "
+        "(none for one run), and P(A-SILfD > Y) from that task's runs alone (bootstrap percentile interval; with "
+        "3 runs a side it covers less than 95%). Pooled after: rliable's IQM, mean and P(X > Y) over cells.",
+        *stats_notes]
     if results.budget < PAPER_STEPS:
         stats_notes.append(f"REDUCED BUDGET: {results.budget:,} steps per trial (paper: {PAPER_STEPS:,}).")
     # written beside and renamed into place: a failure never leaves a partial PDF
@@ -327,7 +337,7 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
             fig = make(results, notes)
             if fig is not None:
                 _write_figure(report, pdf, fig, name, page)
-        _write_figure(report, pdf, figures.stats_figure(aggregate, improvement, colors, stats_notes),
+        _write_figure(report, pdf, figures.stats_figure(aggregate, improvement_by_task, colors, page_notes, by_task),
                       "statistics", "statistics")
         _write_figure(report, pdf, figures.efficiency_figure(curves, profiles, colors, stats_notes[1:]),
                       "sample_efficiency", "sample efficiency")
@@ -335,6 +345,8 @@ def build_report(results: SweepResults, out: str | Path, reps: int = stats.REPS)
     _write_table(report, table, "table1", table1_markdown(table))
     _write_table(report, aggregate, "statistics_aggregate")
     _write_table(report, improvement, "statistics_improvement")
+    _write_table(report, by_task, "statistics_by_task")
+    _write_table(report, improvement_by_task, "statistics_improvement_by_task")
     _write_table(report, scores, "statistics_scores")
     _write_table(report, curves, "statistics_curves")
     _write_table(report, profiles, "statistics_profiles")

@@ -233,28 +233,75 @@ def aggregate_table(scores: pd.DataFrame, reps: int = REPS) -> pd.DataFrame:
                                        "runs", "strata"])
 
 
+def _comparisons(scores: pd.DataFrame) -> list[tuple[str, str, str, str, list[tuple[str, str]]]]:
+    """(reference method, its label, other method, its label, the strata both have) for every
+    other method sharing a stratum with A-SILfD (default variant); none without A-SILfD."""
+    reference = scores[(scores["algo"] == REFERENCE) & (scores["variant"] == DEFAULT_VARIANT)]
+    if reference.empty:
+        return []
+    ref_method, ref_label = reference["method"].iloc[0], reference["label"].iloc[0]
+    ref_keys = set(zip(reference["task"], reference["demos"]))
+    out = []
+    for method, label in _methods(scores):
+        mine = scores[scores["method"] == method]
+        keys = sorted(ref_keys & set(zip(mine["task"], mine["demos"])))
+        if method != ref_method and keys:
+            out.append((ref_method, ref_label, method, label, keys))
+    return out
+
+
 def improvement_table(scores: pd.DataFrame, reps: int = REPS) -> pd.DataFrame:
     """P(A-SILfD > other) for every other method, over the strata both have."""
     columns = ["reference", "other", "score", "probability", "ci_low", "ci_high", "strata"]
-    reference = scores[(scores["algo"] == REFERENCE) & (scores["variant"] == DEFAULT_VARIANT)]
-    if reference.empty:
-        return pd.DataFrame(columns=columns)
-    ref_method, ref_label = reference["method"].iloc[0], reference["label"].iloc[0]
-    ref_keys = set(zip(reference["task"], reference["demos"]))
     rows = []
-    for method, label in _methods(scores):
-        if method == ref_method:
-            continue
-        mine = scores[scores["method"] == method]
-        keys = sorted(ref_keys & set(zip(mine["task"], mine["demos"])))
-        if not keys:
-            continue
+    for ref_method, ref_label, method, label, keys in _comparisons(scores):
         for score in SCORES:
             p, lo, hi = probability_of_improvement(_strata(scores, ref_method, score, keys),
                                                    _strata(scores, method, score, keys), reps=reps)
             rows.append({"reference": ref_label, "other": label, "score": score, "probability": p,
                          "ci_low": lo, "ci_high": hi, "strata": len(keys)})
     return pd.DataFrame(rows, columns=columns)
+
+
+POOLED = "pooled"
+"""the ``task`` of a by-task table's row over all strata"""
+
+
+def improvement_by_task(scores: pd.DataFrame, reps: int = REPS) -> pd.DataFrame:
+    """P(A-SILfD > other) per stratum (task × demo set), each from that stratum's runs alone, then
+    the pooled value of ``improvement_table`` (task ``POOLED``, demos empty) after them: a pooled
+    probability can hide a reversal between tasks (0.11 on one and 1.00 on another pool into 0.56)."""
+    columns = ["reference", "other", "score", "task", "demos", "probability", "ci_low", "ci_high", "strata", "runs",
+               "other_runs"]
+    per_task, pooled = [], []
+    for ref_method, ref_label, method, label, keys in _comparisons(scores):
+        for score in SCORES:
+            mine, theirs = _strata(scores, ref_method, score, keys), _strata(scores, method, score, keys)
+            for rows, (task, demos), x, y in [*((per_task, k, [a], [b]) for k, a, b in zip(keys, mine, theirs)),
+                                              (pooled, (POOLED, ""), mine, theirs)]:
+                p, lo, hi = probability_of_improvement(x, y, reps=reps)
+                rows.append({"reference": ref_label, "other": label, "score": score, "task": task, "demos": demos,
+                             "probability": p, "ci_low": lo, "ci_high": hi, "strata": len(x),
+                             "runs": int(sum(map(len, x))),
+                             "other_runs": int(sum(map(len, y)))})
+    per_task.sort(key=lambda r: (r["task"], r["demos"]))  # stable: methods keep their order within a task
+    return pd.DataFrame(per_task + pooled, columns=columns)
+
+
+def task_table(scores: pd.DataFrame) -> pd.DataFrame:
+    """method × score × stratum → the mean score of its runs with the 95% Student-t interval
+    (``t_interval``: nan bounds for one run), the per-task values a pooled statistic averages over."""
+    rows = []
+    for method, label in _methods(scores):
+        mine = scores[scores["method"] == method]
+        for task, demos in sorted(set(zip(mine["task"], mine["demos"]))):
+            cell = mine[(mine["task"] == task) & (mine["demos"] == demos)]
+            for score in SCORES:
+                mean, lo, hi = t_interval(cell[score].to_numpy())
+                rows.append({"method": method, "label": label, "score": score, "task": task, "demos": demos,
+                             "estimate": mean, "ci_low": lo, "ci_high": hi, "runs": len(cell)})
+    return pd.DataFrame(rows, columns=["method", "label", "score", "task", "demos", "estimate", "ci_low", "ci_high",
+                                       "runs"])
 
 
 def run_curves(results: SweepResults) -> dict[str, pd.DataFrame]:
