@@ -5,7 +5,6 @@ it was; a stop saves what it can and says how to continue."""
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import os
 import signal
@@ -20,33 +19,7 @@ import yaml
 
 from harness.cli import main
 from harness.rundir import NOT_DETERMINISTIC, read_status
-
-TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=16",
-        "--set", "start_steps=50"]
-
-
-def tree_hash(root: Path) -> str:
-    """Every file's path and bytes under ``root`` (and every directory's path)."""
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*")):
-        digest.update(str(path.relative_to(root)).encode() + b"\0")
-        if path.is_file():
-            digest.update(path.read_bytes())
-    return digest.hexdigest()
-
-
-def refused(capsys, argv: list[str], dirs: list[Path], *needles: str) -> str:
-    """Run the CLI; assert exit 2, one error line holding ``needles``, ``dirs`` unchanged."""
-    before = [tree_hash(d) if d.exists() else None for d in dirs]
-    code = main(argv)
-    out, err = capsys.readouterr()
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert code == 2, (code, out, err)
-    assert len(lines) == 1 and lines[0].startswith("harness: error:"), lines
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    assert [tree_hash(d) if d.exists() else None for d in dirs] == before, "a directory changed"
-    return lines[0]
+from tests.test_hostile import TINY, refused
 
 
 def rows(run_dir: Path) -> list[dict[str, str]]:
