@@ -249,9 +249,7 @@ def test_the_progress_table_shows_a_stopped_trial_at_its_step():
 def test_sigint_to_a_sweep_saves_its_running_trial_and_exits_130(tmp_path, demos_dir):
     """A real sweep on a private Ray: SIGINT once its trial has an evaluation; the trial saves at
     its step, the driver exits 130 with the resume command, sweep.json says unfinished, MLflow's
-    parent run is KILLED; the resume finishes it."""
-    from harness.sweep.driver import SweepOptions, run_sweep
-
+    parent run is KILLED."""
     sweep_file = write_sweep(tmp_path / "stopme.yaml", name="stopme", seeds=[1], variants=None,
                              budgets={"tiny": {**BUDGET, "steps": 3000, "eval_every": 300}})
     storage = tmp_path / "results"
@@ -288,6 +286,4 @@ def test_sigint_to_a_sweep_saves_its_running_trial_and_exits_130(tmp_path, demos
     parent = client.get_run(state["mlflow"]["parent_run_id"])
     assert parent.info.status == "KILLED"
     assert not stop.stop_path(sweep_dir).exists()
-    outcome = run_sweep(str(sweep_file), SweepOptions(storage=str(storage), resume=True, refresh=60,
-                                                      demos_dir=str(demos_dir)))
-    assert outcome.finished == [trial_id] and outcome.exit_code == 0
+    # (a stopped trial's resume is the uninterrupted trial: test_a_stopped_trial_saves_its_step_...)

@@ -187,7 +187,6 @@ class TrialTracker:
         self.trial_id = tags["trial_id"]
         self.broken = False
         self.run_id, recorded = self._existing_run(info, tags["trial_id"])
-        backfill = False
         if self.run_id is None:
             all_tags = {**tags, "mlflow.runName": tags["trial_id"]}
             if info.get("parent_run_id"):
@@ -200,7 +199,6 @@ class TrialTracker:
             params = [Param(k, v[:6000]) for k, v in flatten(read_yaml(self.run_dir / CONFIG_FILE)).items()]
             for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
                 _retry(lambda chunk=params[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))
-            backfill = True
         else:
             _retry(lambda: self.client.update_run(self.run_id, status="RUNNING"))
         if not recorded:  # new, or found by its tags: the next resume finds it by the file
@@ -209,9 +207,10 @@ class TrialTracker:
         history = _retry(lambda: self.client.get_metric_history(self.run_id, PROGRESS_KEY))
         self.last_step = max((m.step for m in history), default=-1)
         """the last environment step MLflow holds a row for: replayed rows up to it are skipped"""
-        if backfill:  # a new run of a run directory that has rows already (its earlier run was lost)
-            for row in MetricsLog(self.run_dir / METRICS_FILE).read():
-                self._log({k: _number(v) for k, v in row.items() if _number(v) is not None})
+        # Rows metrics.csv holds that MLflow lacks: all of them for a new run of a run directory
+        # that has some (its earlier run was lost), the ones logged while tracking was down else.
+        for row in MetricsLog(self.run_dir / METRICS_FILE).read():
+            self._log({k: _number(v) for k, v in row.items() if _number(v) is not None})
 
     def _existing_run(self, info: dict[str, str], trial_id: str) -> tuple[str | None, bool]:
         """The trial's MLflow run id (None: it has none yet), and whether ``mlflow_run.json``
