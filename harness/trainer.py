@@ -50,7 +50,7 @@ from harness.locks import FALLBACK_FILE, DirectoryLock
 from harness.provenance import record_segment
 from harness.registry import get_algo
 from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, STATUS_FILE, MetricsLog, write_status
-from harness.tasks import get_task
+from harness.tasks import TASKS, get_task
 
 PROGRESS_EVERY = 500
 """environment steps between ``on_progress`` calls"""
@@ -549,6 +549,11 @@ class Trainer:
             raise HarnessError(f"{e} (in {self.metrics.path.name}: {self.metrics.rows} rows); "
                                "nothing was changed") from e
         except (KeyError, IndexError, RuntimeError, ValueError, TypeError, AttributeError) as e:
+            trained_on = tasks_of_actor(state)
+            if trained_on and self.task.env_id not in trained_on:
+                raise HarnessError(f"{where} holds a policy for {' or '.join(trained_on)}, but {CONFIG_FILE} says "
+                                   f"task {self.task.env_id}: was it edited? A run's task cannot change; put back "
+                                   f"task: {trained_on[0]} (nothing was changed)") from e
             raise HarnessError(f"{where} does not fit this run's config: {first_line(e)}; "
                                "nothing was changed") from e
         self.step, self.episodes, self.evaluations, self.next_eval = step, episodes, evaluations, next_eval
@@ -634,6 +639,16 @@ def time_limit(env: Any) -> Any:
             return env
         env = getattr(env, "env", None)
     return None
+
+
+def tasks_of_actor(state: Any) -> list[str]:
+    """The tasks whose observation size the checkpoint's actor takes (its first weight's input
+    width); [] where the checkpoint holds no such weight."""
+    try:
+        first = next(w for w in state["algo"]["actor"].values() if isinstance(w, torch.Tensor) and w.dim() == 2)
+    except (KeyError, TypeError, AttributeError, StopIteration):
+        return []
+    return [t.env_id for t in TASKS.values() if t.obs_dim == first.shape[1]]
 
 
 def holds_files(run_dir: Path) -> bool:

@@ -248,3 +248,17 @@ def test_estimate_of_a_huge_grid_fails_fast_with_its_size(capsys, tmp_path):
     refused(capsys, ["sweep", str(sweep), "--estimate"], [tmp_path],
             "the grid has 1000 configurations (algorithm × task × variant) to probe, more than 50", "--only")
     assert time.perf_counter() - start < 30
+
+
+def test_resuming_a_run_whose_config_was_edited_to_another_task_names_the_task_it_trained_on(
+        capsys, tmp_path, demos_dir):
+    run_dir = tmp_path / "r"
+    assert main(["run", "--algo", "asilfd", "--task", "Hopper-v5", "--demos", "expert", "--demos-dir", str(demos_dir),
+                 "--steps", "120", "--eval-every", "100", "--eval-episodes", "1", "--checkpoint-every", "60",
+                 "--threads", "1", "--precision", "fp32", "--out", str(run_dir), *TINY]) == 0
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config["run"]["task"] = "Ant-v5"
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+    capsys.readouterr()
+    refused(capsys, ["run", "--resume", str(run_dir), "--steps", "240"], [run_dir],
+            "holds a policy for Hopper-v5, but config.yaml says task Ant-v5", "put back task: Hopper-v5")
