@@ -47,12 +47,15 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import sqlite3
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from harness.config import RunConfig, parse_overrides
 from harness.errors import HarnessError
@@ -331,8 +334,6 @@ def check_study_file(path: Path, study_name: str) -> None:
     """Refuse (before Optuna opens it, which would write its tables into any SQLite file) a file
     that is empty, not SQLite, SQLite of another program, or an Optuna storage without this
     study."""
-    import sqlite3
-
     what = f"{path} is not a {study_name} study of `harness tune`"
     if path.stat().st_size == 0:
         raise HarnessError(f"{what}: it is empty; move it away, or start the study in another --storage")
@@ -355,8 +356,6 @@ def check_study_file(path: Path, study_name: str) -> None:
 def sampler_seed(seed: int, asked: int) -> int:
     """The sampler's seed for a study that has ``asked`` trials: ``seed`` itself for a new
     study, else a seed of its own for each restart point (never the first draws again)."""
-    import numpy as np
-
     return seed if asked == 0 else int(np.random.SeedSequence([seed, asked]).generate_state(1)[0])
 
 
