@@ -39,7 +39,7 @@ def cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
 
 
 def native_bf16(flags: set[str] | None = None) -> bool:
-    """Whether this CPU multiplies bfloat16 natively (``flags``: this machine's when None)."""
+    """Whether this CPU multiplies bfloat16 natively (``flags``: the running CPU's when None)."""
     return not set(NATIVE_BF16_FLAGS).isdisjoint(cpu_flags() if flags is None else flags)
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import platform
 import tempfile
 import time
 from collections import defaultdict
@@ -31,13 +30,6 @@ PAPER_TEXT = {"hidden": [256], "policy_loss": "raw", "be_policy": "best_k", "sta
               "policy_delay": 1, "lambda_schedule": "linear"}
 CONFIGS = {"default": {}, "paper_text": PAPER_TEXT}
 PARTS = ("start-up", "act + env", "store", "update", "evaluation", "checkpoint")
-
-
-def cpu_model() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
 
 
 def timed(owner: object, name: str, part: str, seconds: dict[str, float]) -> None:
@@ -121,6 +113,7 @@ def main() -> None:
 
     import torch
 
+    from harness.provenance import cpu_model
     print(f"CPU: {cpu_model()}; torch {torch.__version__}; {args.config}, {args.task}, {args.precision}, "
           f"{args.threads} thread(s) per trial, {args.concurrent} trial(s) at once, {args.steps} steps, "
           f"{args.eval_episodes} evaluation episodes every {args.eval_every}")

@@ -237,7 +237,7 @@ def test_a_gpu_trial_on_a_machine_without_gpus_is_refused_up_front(capsys, tmp_p
     monkeypatch.setattr(ray, "shutdown", lambda: calls.append("shutdown"))
     refused(capsys, ["sweep", str(sweep_file(tmp_path, resources={"cpu": 1, "gpu": 0.5})),
                      "--storage", str(tmp_path / "results")], [tmp_path],
-            "a trial needs 0.5 GPU (resources.gpu) but this machine has none")
+            "a trial needs 0.5 GPU (resources.gpu) but the local machine has none")
     assert calls == ["init", "shutdown"] and not (tmp_path / "results").exists()
 
 

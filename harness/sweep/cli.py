@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refresh", type=float, default=10.0, metavar="SECONDS",
                         help="seconds between progress tables (default 10)")
     parser.add_argument("--estimate", action="store_true",
-                        help="print the grid's estimated wall time on this machine (and on --machines like "
+                        help="print the grid's estimated wall time on the machine it runs on (and on --machines like "
                              "it) from a short measured probe of each configuration, then exit; launches nothing")
     parser.add_argument("--machines", default="1,4,16", metavar="N,N,...",
                         help="machine counts for --estimate (default 1,4,16)")

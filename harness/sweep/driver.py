@@ -220,13 +220,13 @@ def same_source(stored: str, current: str) -> bool:
 
 
 def emulated_bf16_note(trials: list[Trial]) -> str | None:
-    """A warning when trials would run bf16 updates on this machine's CPU, which emulates them (a
+    """A warning when trials would run bf16 updates on the driver's CPU, which emulates them (a
     cluster's nodes may differ: the driver can only judge its own)."""
     warning = emulated_bf16_warning("bf16", "cpu")  # this CPU's flags, read once
     slow = [t for t in trials if (t.run.precision, t.run.device) == ("bf16", "cpu")]
     if warning is None or not slow:
         return None
-    return (f"{len(slow)} of {len(trials)} trials run {warning} (judged on this machine; a trial started earlier "
+    return (f"{len(slow)} of {len(trials)} trials run {warning} (judged on the driver's CPU; a trial started earlier "
             "keeps its precision)")
 
 
@@ -272,7 +272,7 @@ CONNECT_SECONDS = 30
 def start_ray(options: SweepOptions, trial_cpus: int, trial_gpus: float = 0) -> bool:
     """Connect to ``--address``, or start Ray here. False when Ray was already running (tests).
     Fails in one line, within about ``CONNECT_SECONDS``, where the cluster cannot be reached, and
-    where this machine lacks the CPUs or GPUs one trial needs (Ray would wait for them forever)."""
+    where the local machine lacks the CPUs or GPUs one trial needs (Ray would wait for them forever)."""
     if ray.is_initialized():
         return False
     quiet = {"logging_level": logging.WARNING, "log_to_driver": True}
@@ -281,14 +281,14 @@ def start_ray(options: SweepOptions, trial_cpus: int, trial_gpus: float = 0) -> 
         connect(address, quiet)
     else:  # "local": a new Ray for this process, never another user's cluster on the machine
         if trial_cpus > (os.cpu_count() or 1):
-            raise SweepError(f"a trial needs {trial_cpus} CPUs (resources.cpu) but this machine has "
+            raise SweepError(f"a trial needs {trial_cpus} CPUs (resources.cpu) but the local machine has "
                              f"{os.cpu_count()}; lower it, or run on a cluster with --address")
         ray.init(address="local", num_cpus=os.cpu_count(), include_dashboard=False,
                  object_store_memory=OBJECT_STORE_BYTES, **quiet)
         gpus = ray.cluster_resources().get("GPU", 0)
         if trial_gpus > gpus:
             ray.shutdown()
-            raise SweepError(f"a trial needs {trial_gpus:g} GPU (resources.gpu) but this machine has "
+            raise SweepError(f"a trial needs {trial_gpus:g} GPU (resources.gpu) but the local machine has "
                              f"{'none' if not gpus else f'{gpus:g}'} that Ray sees; set resources.gpu to 0, or run "
                              "on a cluster with GPUs (--address)")
     return True
@@ -335,7 +335,7 @@ def _run_sweep(name: str, sweep: Any, sweep_dir: Path, options: SweepOptions) ->
     finished_before = [t for t in trials if is_finished(trial_dir(sweep_dir, t.trial_id), t.run.steps)]
     pending = [t for t in trials if t not in finished_before]
     # Before anything is written: a sweep refused for missing demos, an unreachable cluster or
-    # resources this machine lacks leaves nothing behind (no sweep.json "running", no MLflow run).
+    # resources the local machine lacks leaves nothing behind (no sweep.json "running", no MLflow run).
     demo_sets = prepare_demos(pending, options) if pending else {}
     started_here = start_ray(options, sweep.resources.cpu, sweep.resources.gpu) if pending else False
     try:
