@@ -57,7 +57,7 @@ from harness.errors import HarnessError
 from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status
 from harness.tasks import TASKS
 from reports import stats
-from reports.load import FINISHED, PRETRAINED, Q_MEAN, RETURN, SweepResults, load_sweep, ordered
+from reports.load import FINISHED, PRETRAINED, Q_MEAN, RETURN, SweepResults, load_sweep, ordered, provenance_counts
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.runs import load_runs as load_run_dirs
 from reports.stats import probability_of_improvement, smallest_p, t_interval, welch_interval
@@ -468,10 +468,8 @@ def precision_note(results: SweepResults) -> list[str]:
 def provenance_note(results: SweepResults) -> list[str]:
     """The code version and CPU each finished trial trained on (its provenance.json), where recorded."""
     done = results.trials[results.trials["status"] == FINISHED]
-    recorded = done.dropna(subset=["commit"])
-    groups = recorded.groupby(["commit", "cpu"]).size()
+    groups, missing = provenance_counts(done)
     parts = [f"{n} at `{commit}` on {cpu}" for (commit, cpu), n in groups.items()]
-    missing = len(done) - len(recorded)
     if missing:
         parts.append(f"{'all ' if not parts else ''}{missing} trained before runs recorded their code version and "
                      "CPU (`provenance.json`; the folder's git history tells when each was committed)")

@@ -343,6 +343,12 @@ def load_sweep(path: str | Path) -> SweepResults:
     return SweepResults(name, path, meta, trials, evals_frame(trials, evals))
 
 
+def provenance_counts(trials: pd.DataFrame) -> tuple[pd.Series, int]:
+    """How many of ``trials`` trained on each (commit, cpu), and how many recorded neither."""
+    recorded = trials.dropna(subset=["commit"])
+    return recorded.groupby(["commit", "cpu"], dropna=False).size(), len(trials) - len(recorded)
+
+
 def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "precision",
                "commit", "cpu", "eval_every", "eval_episodes", "evaluations", "wall_time", "pretrained_return",

@@ -30,6 +30,7 @@ from reports.load import (
     FINISHED,
     SweepResults,
     ordered,
+    provenance_counts,
 )
 from reports.runs import config_page, config_table
 from reports.table1 import PAPER_NOTE, SMOOTHING_RULE, partial_note, table1, table1_markdown, table1_wide
@@ -105,11 +106,10 @@ PAGE_KEYS = {"name", "budget", "reduced", "steps", "created", "started", "git_co
 
 def trial_provenance(trials: pd.DataFrame) -> str:
     """How many trials trained on each code version and CPU (their provenance.json)."""
-    recorded = trials.dropna(subset=["commit"])
-    groups = recorded.groupby(["commit", "cpu"], dropna=False).size()
+    groups, missing = provenance_counts(trials)
     parts = [f"{commit} on {cpu if isinstance(cpu, str) else '?'}: {n}" for (commit, cpu), n in groups.items()]
-    if len(recorded) < len(trials):
-        parts.append(f"not recorded (trained before provenance.json): {len(trials) - len(recorded)}")
+    if missing:
+        parts.append(f"not recorded (trained before provenance.json): {missing}")
     return "; ".join(parts)
 
 
