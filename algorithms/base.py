@@ -176,6 +176,13 @@ class Algorithm(ABC):
         """An action for one observation: with exploration noise (or uniformly random during
         the start steps) when ``explore``, the deterministic policy otherwise."""
 
+    def evaluation_actions(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic actions for K observations (K, obs_dim), each row exactly what the same
+        observation alone gives, so that evaluation episodes can run together and return what
+        each returns alone. This fallback acts one row at a time; a method with one actor network
+        answers in one batched call (``MLP.rowwise``)."""
+        return np.stack([self.act(row, explore=False) for row in obs])
+
     @abstractmethod
     def observe(self, transition: Transition) -> None:
         """Store one environment step."""

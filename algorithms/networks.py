@@ -34,7 +34,27 @@ class OutputLinear(nn.Linear):
             return super().forward(x.float())
 
 
-def mlp(sizes: Sequence[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
+class MLP(nn.Sequential):
+    """Linear layers with an activation between them; ``rowwise`` evaluates it row by row."""
+
+    def rowwise(self, x: torch.Tensor) -> torch.Tensor:
+        """``self(x)`` for a batch x (K, in) in which every row is its own matrix product, so that
+        a row's arithmetic is the same whatever K and the other rows are. A plain batched
+        product is not: its kernel (and so its rounding) depends on the batch's shape, and a
+        policy's actions differ by a few float32 ulps between a batch of ten and a batch of one,
+        enough for a MuJoCo episode to diverge. Evaluation episodes run together use this, and
+        return exactly what each returns alone (tests/test_evaluation_batch.py)."""
+        for layer in self:
+            if isinstance(layer, nn.Linear):  # the activations are elementwise, row-independent
+                rows = len(x)
+                x = torch.baddbmm(layer.bias.expand(rows, 1, -1), x.unsqueeze(1),
+                                  layer.weight.T.expand(rows, -1, -1)).squeeze(1)
+            else:
+                x = layer(x)
+        return x
+
+
+def mlp(sizes: Sequence[int], activation: type[nn.Module] = nn.ReLU) -> MLP:
     """Linear layers with ``activation`` between them (none after the last, an ``OutputLinear``)."""
     layers: list[nn.Module] = []
     for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
@@ -42,7 +62,7 @@ def mlp(sizes: Sequence[int], activation: type[nn.Module] = nn.ReLU) -> nn.Seque
         layers.append((OutputLinear if last else nn.Linear)(fan_in, fan_out))
         if not last:
             layers.append(activation())
-    return nn.Sequential(*layers)
+    return MLP(*layers)
 
 
 class Actor(nn.Module):
@@ -53,8 +73,10 @@ class Actor(nn.Module):
         self.net = mlp([obs_dim, *hidden, act_dim])
         self.act_limit = act_limit
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.act_limit * torch.tanh(self.net(obs))  # float32: the output layer's
+    def forward(self, obs: torch.Tensor, rowwise: bool = False) -> torch.Tensor:
+        """π(s); with ``rowwise``, each row of a batch computed as alone (``MLP.rowwise``)."""
+        out = self.net.rowwise(obs) if rowwise else self.net(obs)
+        return self.act_limit * torch.tanh(out)  # float32: the output layer's
 
 
 CRITIC_INITS = ("authors", "linear")

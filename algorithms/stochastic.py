@@ -55,18 +55,18 @@ class TanhGaussianActor(nn.Module):
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
         self.action_eps = action_eps
 
-    def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """μ and log σ of u, each (B, act_dim)."""
-        out = self.net(obs)
+    def distribution(self, obs: torch.Tensor, rowwise: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """μ and log σ of u, each (B, act_dim); ``rowwise`` as in ``MLP.rowwise``."""
+        out = self.net.rowwise(obs) if rowwise else self.net(obs)
         if self.log_std is None:
             mean, log_std = out.split(self.act_dim, dim=-1)
         else:
             mean, log_std = out, self.log_std.expand_as(out)
         return mean, log_std.clamp(self.log_std_min, self.log_std_max)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+    def forward(self, obs: torch.Tensor, rowwise: bool = False) -> torch.Tensor:
         """The deterministic action limit · tanh(μ(s)) (evaluation, and the deployed policy)."""
-        return self.act_limit * torch.tanh(self.distribution(obs)[0])
+        return self.act_limit * torch.tanh(self.distribution(obs, rowwise)[0])
 
     def _log_prob_u(self, u: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
         gaussian = -0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - LOG_SQRT_2PI

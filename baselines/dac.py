@@ -76,8 +76,8 @@ class DAC(AdversarialImitation, TD3):
         """Real states: the absorbing flag 0 appended on the last axis."""
         return np.concatenate([obs, np.zeros((*obs.shape[:-1], 1), np.float32)], axis=-1).astype(np.float32)
 
-    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        return super().act(self.with_flag(obs), explore)
+    def policy_input(self, obs: np.ndarray) -> np.ndarray:
+        return self.with_flag(obs)
 
     def observe(self, transition: Transition) -> None:
         t = transition

@@ -81,8 +81,8 @@ class TD3BC(TD3LfD):
             self.set_obs_stats(torch.from_numpy(mean), torch.from_numpy(std))
         return super().pretrain(demos)
 
-    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        return super().act((obs - self.obs_mean_np) / self.obs_std_np, explore)
+    def policy_input(self, obs: np.ndarray) -> np.ndarray:
+        return (obs - self.obs_mean_np) / self.obs_std_np
 
     def sample_batch(self) -> Batch:
         batch = super().sample_batch()  # raw observations, as stored

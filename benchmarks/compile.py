@@ -1,8 +1,10 @@
 """Does ``torch.compile`` (inductor, CPU) of the update's losses pay for its compile time?
 
     python benchmarks/compile.py [--threads 1] [--steps 200] [--precision fp32|bf16] [--losses critic|both]
+                                 [--config default|paper_text]
 
-Times the default A-SILfD online step (Hopper-v5) eagerly, then with ``ActorCritic.critic_loss``
+Times the A-SILfD online step (Hopper-v5; the authors' defaults, or with ``--config paper_text``
+the configuration of ``sweeps/table1_paper_text.yaml``) eagerly, then with ``ActorCritic.critic_loss``
 (target + ensemble forward + loss; backward through AOTAutograd) compiled, and with
 ``--losses both`` A-SILfD's actor loss (policy Q and the λ-weighted BC term) too, alternating
 compiled and eager segments in one process so that the ratio is from one run. Prints the compile
@@ -18,6 +20,7 @@ import time
 from dataclasses import replace
 
 import torch
+from trial_time import CONFIGS  # benchmarks/ is on the path when this runs as a script
 
 from harness.envs import make_env
 from harness.probe import OnlineLoop, random_demos, timed_rate
@@ -33,11 +36,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200, help="env steps per timed segment")
     parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32")
     parser.add_argument("--losses", choices=("critic", "both"), default="critic", help="which losses to compile")
+    parser.add_argument("--config", choices=tuple(CONFIGS), default="default")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.set_flush_denormal(True)
     task, entry = get_task("Hopper-v5"), get_algo("asilfd")
-    cfg = replace(entry.make_config(task, {}), start_steps=300)
+    cfg = replace(entry.make_config(task, CONFIGS[args.config]), start_steps=300)
     algo = entry.cls(task.obs_dim, task.act_dim, 1.0, cfg, seed=0)
     algo.pretrain(random_demos("Hopper-v5"))
     loop = OnlineLoop(algo, make_env(task), 0, args.precision, torch.device("cpu"))
@@ -71,7 +75,8 @@ def main() -> None:
     slow = statistics.median(r for kind, r in rows if kind == "eager")
     saved_per_step = 1 / slow - 1 / fast
     break_even = f"{compile_s / saved_per_step:,.0f} env steps" if saved_per_step > 0 else "never (not faster)"
-    print(f"torch {torch.__version__}, {args.threads} threads, {args.precision}, compiled: {', '.join(names)}; "
+    print(f"torch {torch.__version__}, {args.config}, {args.threads} threads, {args.precision}, "
+          f"compiled: {', '.join(names)}; "
           f"compile time (first {WARM_UP} compiled steps less their eager time): {compile_s:.1f} s; "
           f"eager before: {eager_first:.1f} env steps/s\n")
     print("| segment | losses | env steps/s |\n|---|---|---|")

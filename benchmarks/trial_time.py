@@ -74,11 +74,11 @@ def one_trial(args: argparse.Namespace, seed: int) -> dict[str, float]:
         for name, part in (("act", "act + env"), ("store", "store"),
                            ("update", "update"), ("evaluate", "evaluation"), ("save_checkpoint", "checkpoint")):
             timed(trainer, name, part, seconds)
-        eval_steps = count_steps(trainer.eval_env)
+        eval_steps = [count_steps(env) for env in trainer.eval_envs]
         trainer.train()
     seconds["total"] = time.perf_counter() - start
     seconds["steps"] = trainer.step
-    seconds["eval steps"] = eval_steps[0]
+    seconds["eval steps"] = sum(counter[0] for counter in eval_steps)
     return dict(seconds)
 
 

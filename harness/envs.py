@@ -1,10 +1,13 @@
-"""Environments of the benchmark's tasks (``harness.tasks``) and the one episode loop."""
+"""Environments of the benchmark's tasks (``harness.tasks``) and the episode loops: one episode, or
+many played together with one policy call per step."""
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from harness.tasks import TaskSpec
 
@@ -19,6 +22,9 @@ if TYPE_CHECKING:
 # also appends every warning to MUJOCO_LOG.TXT in the working directory (a checkout, a run's
 # folder); the other warnings (an unstable simulation, ...) go to stderr instead, unchanged.
 _SETTOTALMASS_DEPRECATION = "'settotalmass' is deprecated"
+
+EVALUATION_ENVS = 10
+"""the most evaluation episodes a trainer plays at once (one environment each); more wait for one"""
 
 
 def _mujoco_warning(message: str) -> None:
@@ -54,3 +60,42 @@ def run_episode(
         total, steps, obs = total + float(reward), steps + 1, next_obs
         done = terminated or truncated
     return total, steps
+
+
+def run_episodes(
+    envs: Sequence[gym.Env],
+    policy: Callable[[np.ndarray], np.ndarray],
+    seeds: Sequence[int],
+    between_steps: Callable[[], None] | None = None,
+) -> list[float]:
+    """One episode per seed, up to ``len(envs)`` at a time: each environment plays the next
+    waiting seed when its episode ends, and ``policy`` gets the observations of every running
+    episode in one (K, obs_dim) array. Returns the returns in the order of ``seeds``: the same as
+    ``run_episode`` one seed at a time when ``policy``'s rows do not depend on each other
+    (``Algorithm.evaluation_actions``). ``between_steps`` runs before each joint step."""
+    returns = [0.0] * len(seeds)
+    waiting = iter(range(len(seeds)))
+    running: dict[int, tuple[gym.Env, Any]] = {}  # episode → (its environment, its observation)
+
+    def start(env: gym.Env) -> None:
+        episode = next(waiting, None)
+        if episode is not None:
+            running[episode] = (env, env.reset(seed=seeds[episode])[0])
+
+    for env in envs[: len(seeds)]:
+        start(env)
+    while running:
+        if between_steps is not None:
+            between_steps()
+        episodes = list(running)
+        actions = policy(np.stack([running[e][1] for e in episodes]))
+        for episode, action in zip(episodes, actions):
+            env = running[episode][0]
+            obs, reward, terminated, truncated, _ = env.step(action)
+            returns[episode] += float(reward)
+            if terminated or truncated:
+                del running[episode]
+                start(env)
+            else:
+                running[episode] = (env, obs)
+    return returns

@@ -20,7 +20,7 @@ import torch
 
 from algorithms.base import Algorithm, Demonstrations, Transition
 from algorithms.precision import update_precision
-from harness.envs import make_env
+from harness.envs import EVALUATION_ENVS, make_env
 from harness.registry import get_algo
 from harness.tasks import get_task
 
@@ -85,7 +85,7 @@ class Rates:
     pretrain_steps: float
     """pre-training steps per second (nan for a method without pre-training)"""
     eval_steps: float
-    """evaluation steps per second"""
+    """evaluation steps per second (of all the episodes played together)"""
 
 
 def probe(algo_name: str, task_name: str, overrides: dict[str, Any], demos: Demonstrations | None,
@@ -110,15 +110,17 @@ def probe(algo_name: str, task_name: str, overrides: dict[str, Any], demos: Demo
                             start_steps=max(params.batch_size, 200) + 1)
     algo = loop.algo
     env_rate = timed_rate(loop.step, steps)
-    # Evaluation: the deterministic actor and the environment.
-    eval_env = make_env(task)
-    state = {"obs": eval_env.reset(seed=seed)[0]}
+    # Evaluation as the trainer plays it: EVALUATION_ENVS episodes together, one policy call per step.
+    eval_envs = [make_env(task) for _ in range(EVALUATION_ENVS)]
+    state = {"obs": np.stack([env.reset(seed=seed + k)[0] for k, env in enumerate(eval_envs)])}
 
     def eval_step() -> None:
-        obs, _, terminated, truncated, _ = eval_env.step(algo.act(state["obs"], explore=False))
-        state["obs"] = eval_env.reset()[0] if terminated or truncated else obs
+        actions = algo.evaluation_actions(state["obs"])
+        for k, (env, action) in enumerate(zip(eval_envs, actions)):
+            obs, _, terminated, truncated, _ = env.step(action)
+            state["obs"][k] = env.reset()[0] if terminated or truncated else obs
 
-    eval_rate = timed_rate(eval_step, steps)
+    eval_rate = EVALUATION_ENVS * timed_rate(eval_step, max(steps // EVALUATION_ENVS, 1))
     return Rates(env_rate, pretrain_rate, eval_rate)
 
 

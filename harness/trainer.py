@@ -43,7 +43,7 @@ from harness import validate
 from harness.config import RunConfig, build, config_text, read_yaml, recorded_run_keys
 from harness.demos import ensure_demos
 from harness.device import resolve_device, with_resolved_precision
-from harness.envs import make_env, run_episode
+from harness.envs import EVALUATION_ENVS, make_env, run_episodes
 from harness.errors import ConfigError, HarnessError
 from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
 from harness.locks import FALLBACK_FILE, DirectoryLock
@@ -174,7 +174,8 @@ class Trainer:
         # (BENCHMARKS.md). Every run does it, so runs stay reproducible and resumable.
         torch.set_flush_denormal(True)
         self.env = make_env(self.task)
-        self.eval_env = make_env(self.task)
+        # The evaluation episodes run together, one batched policy call per step (``run_episodes``).
+        self.eval_envs = [make_env(self.task) for _ in range(min(run.eval_episodes, EVALUATION_ENVS))]
         act_limit = float(self.env.action_space.high[0])
         try:
             self.algo: Algorithm = self.entry.cls(
@@ -428,15 +429,11 @@ class Trainer:
 
     # ------------------------------------------------------------------ evaluation
     def evaluation_returns(self, evaluation: int) -> list[float]:
-        """The deterministic policy's return in each of ``eval_episodes`` episodes of its own seeds."""
-        def policy(obs: np.ndarray) -> np.ndarray:
-            return self.algo.act(obs, explore=False)
-
-        returns = []
-        for episode in range(self.run.eval_episodes):
-            self.stop_point()  # nothing of this evaluation is kept yet: it reruns on resume
-            returns.append(run_episode(self.eval_env, policy, eval_seed(self.run.seed, evaluation, episode))[0])
-        return returns
+        """The deterministic policy's return in each of ``eval_episodes`` episodes of its own seeds,
+        played together: each return is the one its episode gives alone."""
+        seeds = [eval_seed(self.run.seed, evaluation, episode) for episode in range(self.run.eval_episodes)]
+        # A stop is taken between steps: nothing of this evaluation is kept yet, it reruns on resume.
+        return run_episodes(self.eval_envs, self.algo.evaluation_actions, seeds, between_steps=self.stop_point)
 
     def evaluate(self, sps: float) -> dict[str, Any]:
         returns = self.evaluation_returns(self.evaluations)

@@ -257,15 +257,15 @@ def test_bad_parameter_values_are_refused_before_anything_is_written(capsys, tmp
 def test_a_diverging_run_stops_keeps_its_checkpoint_and_says_failed(capsys, tmp_path, demos_dir, monkeypatch):
     import harness.trainer
 
-    real = harness.trainer.run_episode
+    real = harness.trainer.run_episodes
     calls = {"n": 0}
 
-    def diverging(env, policy, seed):
+    def diverging(envs, policy, seeds, between_steps=None):  # from the second evaluation on
         calls["n"] += 1
-        result = real(env, policy, seed)
-        return (float("nan"), *result[1:]) if calls["n"] >= 2 else result
+        returns = real(envs, policy, seeds, between_steps)
+        return [float("nan")] * len(returns) if calls["n"] >= 2 else returns
 
-    monkeypatch.setattr(harness.trainer, "run_episode", diverging)
+    monkeypatch.setattr(harness.trainer, "run_episodes", diverging)
     out = tmp_path / "r"
     code = main(run_args(demos_dir, out))
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness:")]

@@ -217,33 +217,39 @@ def test_a_stop_inside_an_episode_saves_it_and_the_resumed_run_is_the_uninterrup
     same_run(tmp_path / "stopped", tmp_path / "whole")
 
 
-@pytest.mark.parametrize("episode_call", [3, 5])
-def test_a_stop_during_an_evaluation_reruns_that_evaluation_on_resume(tmp_path, demos_dir, monkeypatch, episode_call):
-    """Evaluations of two episodes at ~200, ~400 and the final one at 600: the stop comes after
-    the first episode of the second evaluation (call 3) or of the final one (call 5)."""
+@pytest.mark.parametrize("evaluation", [2, 3])
+def test_a_stop_during_an_evaluation_reruns_that_evaluation_on_resume(tmp_path, demos_dir, monkeypatch, evaluation):
+    """Evaluations of two episodes (played together) at ~200, ~400 and the final one at 600: the
+    stop comes at the third step of the second evaluation or of the final one."""
     from harness import trainer as trainer_module
 
     run = tiny_run(demos_dir)
     trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "stopped", progress=False)
     calls = []
-    real_episode = trainer_module.run_episode
+    real_episodes = trainer_module.run_episodes
 
-    def counted(env, policy, seed, on_step=None):
-        calls.append(seed)
-        if len(calls) == episode_call:
-            trainer.request_stop()
-        return real_episode(env, policy, seed, on_step)
+    def counted(envs, policy, seeds, between_steps=None):
+        calls.append(seeds)
+        steps = []
 
-    monkeypatch.setattr(trainer_module, "run_episode", counted)
+        def between() -> None:
+            steps.append(1)
+            if len(calls) == evaluation and len(steps) == 3:
+                trainer.request_stop()
+            between_steps()
+
+        return real_episodes(envs, policy, seeds, between)
+
+    monkeypatch.setattr(trainer_module, "run_episodes", counted)
     with pytest.raises(Interrupted) as e:
         trainer.train()
-    monkeypatch.setattr(trainer_module, "run_episode", real_episode)
-    assert e.value.exit_code == 130 and len(calls) == episode_call
+    monkeypatch.setattr(trainer_module, "run_episodes", real_episodes)
+    assert e.value.exit_code == 130 and len(calls) == evaluation
     rows = metrics(tmp_path / "stopped")
-    assert len(rows) == (episode_call - 1) // 2, "the cut evaluation wrote no row"
+    assert len(rows) == evaluation - 1, "the cut evaluation wrote no row"
     state = torch.load(tmp_path / "stopped" / "checkpoint.pt", weights_only=True)
-    assert ("episode" in state["loop"]) == (episode_call == 5)  # the final evaluation comes mid-episode
-    assert state["loop"]["step"] == (600 if episode_call == 5 else e.value.step)
+    assert ("episode" in state["loop"]) == (evaluation == 3)  # the final evaluation comes mid-episode
+    assert state["loop"]["step"] == (600 if evaluation == 3 else e.value.step)
 
     Trainer.resume(tmp_path / "stopped", progress=False).train()
     train(run, tmp_path / "whole")
