@@ -27,6 +27,7 @@ import yaml
 from harness.config import recorded_run_keys
 from harness.errors import HarnessError, shown, suggest
 from harness.provenance import read_provenance, summary
+from harness.registry import ALGORITHMS, method_order
 from harness.rundir import (
     CONFIG_FILE,
     METRICS_FILE,
@@ -42,10 +43,7 @@ from harness.tasks import PAPER_EVAL_EVERY, TASKS
 TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
 DEMOS_ORDER = ("expert", "mixed", "imperfect")  # Figure 4's row order
 # Table 1's row order, then Figure 4's other methods; A-SILfD last. Colours follow this order.
-ALGO_ORDER = ("redq", "redq_bc", "redq_lfd", "td3", "td3_bc", "awac", "iql", "dac", "opolo", "sail", "asilfd")
-ALGO_LABELS = {"asilfd": "A-SILfD", "redq": "REDQ", "redq_bc": "REDQ-BC", "redq_lfd": "REDQ-LfD",
-               "td3": "TD3", "td3_bc": "TD3+BC", "td3_bc_init": "TD3 (BC init)", "td3_lfd": "TD3-LfD",
-               "awac": "AWAC", "iql": "IQL", "dac": "DAC", "opolo": "OPOLO", "sail": "SAIL"}
+ALGO_ORDER = method_order()
 DEFAULT_VARIANT = "default"
 NO_DEMOS = "none"
 """the demo set of a method that uses none (REDQ, TD3): it runs once per task and seed"""
@@ -118,7 +116,7 @@ def method_key(algo: str, variant: str) -> str:
 
 
 def method_label(algo: str, variant: str) -> str:
-    name = ALGO_LABELS.get(algo, algo)
+    name = ALGORITHMS[algo].label if algo in ALGORITHMS else algo
     return name if variant == DEFAULT_VARIANT else f"{name} [{variant}]"
 
 
