@@ -79,6 +79,7 @@ class ASILfD(ActorCritic):
     uses_demos = True
     Config = ASILfDConfig
     cfg: ASILfDConfig
+    PROGRESS = {"charts/lambda": ("λ", ".2f"), "buffer/r_min": ("r_min", ".0f")}
 
     def __init__(self, obs_dim: int, act_dim: int, act_limit: float, cfg: ASILfDConfig, seed: int,
                  device: str | torch.device = "cpu"):

@@ -154,6 +154,8 @@ class Algorithm(ABC):
 
     name: str = ""
     uses_demos: bool = False
+    PROGRESS: dict[str, tuple[str, str]] = {}
+    """``stats`` keys shown on the progress bar beside the return: key → (label, format spec)"""
     COMPILABLE: tuple[str, ...] = ()
     """methods ``compile_update`` wraps in ``torch.compile``: only those measured to pay for
     their compile time (BENCHMARKS.md, ``benchmarks/compile.py``)"""

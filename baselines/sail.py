@@ -83,6 +83,7 @@ class SAIL(AdversarialImitation, TD3):
     name = "sail"
     Config = SAILConfig
     cfg: SAILConfig
+    PROGRESS = {"buffer/r_min": ("r_min", ".0f")}  # the teacher buffer's lowest return
 
     def __init__(self, obs_dim: int, act_dim: int, act_limit: float, cfg: SAILConfig, seed: int,
                  device: str | torch.device = "cpu"):

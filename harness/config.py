@@ -23,6 +23,7 @@ import yaml
 
 from algorithms.precision import PRECISION_CHOICES
 from harness.errors import ConfigError, shown, suggest
+from harness.rundir import recorded_run_keys
 from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
 DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:\d+)?")
@@ -205,9 +206,3 @@ def read_config_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
                               f"not both (found {shown(list(data))} beside 'run')")
         data = recorded_run_keys(run)
     return data, params
-
-
-def recorded_run_keys(run: dict[str, Any]) -> dict[str, Any]:
-    """A run's own recorded ``run`` mapping: one written before precision ``auto`` became the
-    default has no precision key, and ran (so goes on) in fp32."""
-    return {"precision": "fp32", **run}

@@ -44,6 +44,12 @@ NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps")  # metric columns that va
 UNSAFE_ID_CHARS = re.compile(r"[^A-Za-z0-9_.=,+-]")
 
 
+def recorded_run_keys(run: dict[str, Any]) -> dict[str, Any]:
+    """A run's own recorded ``run`` mapping (the ``run:`` of its config.yaml): one written before
+    precision ``auto`` became the default has no precision key, and ran (so goes on) in fp32."""
+    return {"precision": "fp32", **run}
+
+
 def safe_id(parts: list[str]) -> str:
     """Run and trial ids: ``parts`` joined by ``_``, every character that is not a letter, digit
     or one of ``_ . = , + -`` replaced by ``-`` (so ``minari:ns/name-v0`` → ``minari-ns-name-v0``)."""

@@ -40,7 +40,7 @@ from tqdm import tqdm
 from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
 from algorithms.precision import update_precision
 from harness import validate
-from harness.config import RunConfig, build, config_text, read_yaml, recorded_run_keys
+from harness.config import RunConfig, build, config_text, read_yaml
 from harness.demos import ensure_demos
 from harness.device import resolve_device, with_resolved_precision
 from harness.envs import EVALUATION_ENVS, make_env, run_episodes
@@ -49,7 +49,16 @@ from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_te
 from harness.locks import FALLBACK_FILE, DirectoryLock
 from harness.provenance import record_segment
 from harness.registry import get_algo
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, STATUS_FILE, MetricsLog, write_status
+from harness.rundir import (
+    ACTOR_FILE,
+    CHECKPOINT_FILE,
+    CONFIG_FILE,
+    METRICS_FILE,
+    STATUS_FILE,
+    MetricsLog,
+    recorded_run_keys,
+    write_status,
+)
 from harness.tasks import TASKS, get_task
 
 PROGRESS_EVERY = 500
@@ -419,12 +428,12 @@ class Trainer:
         self.next_eval += self.run.eval_every * (1 + (self.step - self.next_eval) // self.run.eval_every)
 
     def postfix(self) -> dict[str, str]:
+        """The progress bar's fields: the last evaluation, and the method's ``PROGRESS`` stats."""
         stats = self.algo.stats()
         out = {"eval": f"{self.last_eval_return:.0f}"}
-        if "charts/lambda" in stats:
-            out["λ"] = f"{stats['charts/lambda']:.2f}"
-        if "buffer/r_min" in stats:
-            out["r_min"] = f"{stats['buffer/r_min']:.0f}"
+        for key, (label, spec) in self.algo.PROGRESS.items():
+            if key in stats:
+                out[label] = format(stats[key], spec)
         return out
 
     # ------------------------------------------------------------------ evaluation

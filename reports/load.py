@@ -24,7 +24,6 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from harness.config import recorded_run_keys
 from harness.errors import HarnessError, shown, suggest
 from harness.provenance import read_provenance, summary
 from harness.registry import ALGORITHMS, method_order
@@ -37,6 +36,7 @@ from harness.rundir import (
     TRIAL_FILE,
     TRIALS_DIR,
     read_status,
+    recorded_run_keys,
 )
 from harness.tasks import PAPER_EVAL_EVERY, TASKS
 
