@@ -1,6 +1,6 @@
 """The interface every method implements, and the data types that cross it.
 
-The trainer (``harness/trainer.py``) owns the environment loop, evaluation, checkpoints and
+The trainer (``harness/trial/trainer.py``) owns the environment loop, evaluation, checkpoints and
 logging; an algorithm owns its networks, optimizers, buffers and random generators. Everything
 here is plain numpy and torch: no gymnasium, no I/O.
 """

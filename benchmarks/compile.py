@@ -22,10 +22,10 @@ from dataclasses import replace
 import torch
 from trial_time import CONFIGS  # benchmarks/ is on the path when this runs as a script
 
-from harness.envs import make_env
-from harness.probe import OnlineLoop, random_demos, timed_rate
-from harness.registry import get_algo
-from harness.tasks import get_task
+from harness.core.tasks import get_task
+from harness.trial.envs import make_env
+from harness.trial.probe import OnlineLoop, random_demos, timed_rate
+from harness.trial.registry import get_algo
 
 WARM_UP = 20  # compiled steps counted as compile time
 

@@ -21,10 +21,10 @@ import time
 import torch
 from trial_time import CONFIGS  # benchmarks/ is on the path when this runs as a script
 
-from harness.envs import make_env, run_episode, run_episodes
-from harness.provenance import cpu_model
-from harness.registry import get_algo
-from harness.tasks import get_task
+from harness.core.provenance import cpu_model
+from harness.core.tasks import get_task
+from harness.trial.envs import make_env, run_episode, run_episodes
+from harness.trial.registry import get_algo
 
 
 def main() -> None:

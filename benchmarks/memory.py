@@ -26,9 +26,9 @@ CHUNK = 100_000
 def measure(algo_name: str, task_name: str, fill: int) -> None:
     import torch
 
-    from harness.files import atomic_torch_save
-    from harness.registry import get_algo
-    from harness.tasks import get_task
+    from harness.core.files import atomic_torch_save
+    from harness.core.tasks import get_task
+    from harness.trial.registry import get_algo
 
     torch.set_num_threads(1)
     task = get_task(task_name)
@@ -68,7 +68,7 @@ def main() -> None:
     if args.child:
         measure(*args.child, args.fill)
         return
-    from harness.tasks import TASKS
+    from harness.core.tasks import TASKS
 
     tasks = list(TASKS) if args.tasks == "all" else args.tasks.split(",")
     print("| algorithm | task | transitions in B_m | peak RSS (GiB) | checkpoint (MiB) |")

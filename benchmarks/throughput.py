@@ -33,11 +33,11 @@ from torch import nn
 from algorithms import off_policy
 from algorithms.networks import CriticEnsemble, mlp
 from algorithms.precision import PRECISIONS
+from harness.core.tasks import get_task
 from harness.demos import load_demos
 from harness.demos.errors import MissingDemos
-from harness.probe import random_demos, warm_online_loop
-from harness.registry import ALGORITHMS
-from harness.tasks import get_task
+from harness.trial.probe import random_demos, warm_online_loop
+from harness.trial.registry import ALGORITHMS
 
 OBS, ACT, BATCH, N = 11, 3, 256, 10  # Hopper-v5
 

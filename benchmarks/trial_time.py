@@ -60,8 +60,8 @@ def count_steps(env) -> list[int]:
 
 
 def one_trial(args: argparse.Namespace, seed: int) -> dict[str, float]:
-    from harness.config import RunConfig
-    from harness.trainer import Trainer
+    from harness.trial.config import RunConfig
+    from harness.trial.trainer import Trainer
 
     seconds: dict[str, float] = defaultdict(float)
     start = time.perf_counter()
@@ -113,7 +113,7 @@ def main() -> None:
 
     import torch
 
-    from harness.provenance import cpu_model
+    from harness.core.provenance import cpu_model
     print(f"CPU: {cpu_model()}; torch {torch.__version__}; {args.config}, {args.task}, {args.precision}, "
           f"{args.threads} thread(s) per trial, {args.concurrent} trial(s) at once, {args.steps} steps, "
           f"{args.eval_episodes} evaluation episodes every {args.eval_every}")

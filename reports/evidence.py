@@ -52,9 +52,9 @@ import pandas as pd
 import yaml
 from scipy.stats import mannwhitneyu
 
-from harness.errors import HarnessError
-from harness.rundir import CONFIG_FILE, METRICS_FILE, read_status, recorded_run_keys
-from harness.tasks import TASKS
+from harness.core.errors import HarnessError
+from harness.core.rundir import CONFIG_FILE, METRICS_FILE, read_status, recorded_run_keys
+from harness.core.tasks import TASKS
 from reports import stats
 from reports.load import FINISHED, PRETRAINED, Q_MEAN, RETURN, SweepResults, load_sweep, ordered, provenance_counts
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE

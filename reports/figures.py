@@ -16,7 +16,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-from harness.tasks import TASKS
+from harness.core.tasks import TASKS
 from reports.load import DEMOS_ORDER, FINISHED, TASK_ORDER, SweepResults, method_sort_key, ordered
 from reports.stats import POOLED, SCORES, t_interval
 from reports.table1 import PAPER_TABLE1, seed_curves

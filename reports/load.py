@@ -24,10 +24,9 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from harness.errors import HarnessError, shown, suggest
-from harness.provenance import read_provenance, summary
-from harness.registry import ALGORITHMS, method_order
-from harness.rundir import (
+from harness.core.errors import HarnessError, shown, suggest
+from harness.core.provenance import read_provenance, summary
+from harness.core.rundir import (
     CONFIG_FILE,
     METRICS_FILE,
     PROVENANCE_FILE,
@@ -38,7 +37,8 @@ from harness.rundir import (
     read_status,
     recorded_run_keys,
 )
-from harness.tasks import PAPER_EVAL_EVERY, TASKS
+from harness.core.tasks import PAPER_EVAL_EVERY, TASKS
+from harness.trial.registry import ALGORITHMS, method_order
 
 TASK_ORDER = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")  # Table 1's column order
 DEMOS_ORDER = ("expert", "mixed", "imperfect")  # Figure 4's row order
@@ -75,7 +75,7 @@ class SweepResults:
     trials: pd.DataFrame
     """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
     step, steps, precision (of the updates, from config.yaml), commit and cpu (the code version and CPU
-    of its training, from provenance.json: ``harness.provenance.summary``; None for a run made
+    of its training, from provenance.json: ``harness.core.provenance.summary``; None for a run made
     before it was recorded), eval_every, eval_episodes,
     evaluations, wall_time, pretrained_return (nan without an offline phase), largest_q_mean (the
     largest logged ``Q_MEAN``; nan when not logged), error, overrides, params"""

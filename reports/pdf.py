@@ -21,9 +21,9 @@ import pandas as pd
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
-from harness.errors import HarnessError
-from harness.files import atomic_output, atomic_write_bytes
-from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_SEEDS, PAPER_STEPS
+from harness.core.errors import HarnessError
+from harness.core.files import atomic_output, atomic_write_bytes
+from harness.core.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_SEEDS, PAPER_STEPS
 from reports import figures, stats
 from reports.load import (
     DEMOS_ORDER,

@@ -21,8 +21,8 @@ import pandas as pd
 import yaml
 from matplotlib.figure import Figure
 
-from harness.errors import HarnessError
-from harness.rundir import named_for
+from harness.core.errors import HarnessError
+from harness.core.rundir import named_for
 from reports import figures
 from reports.load import DEFAULT_VARIANT, SweepResults, evals_frame, read_trial, trials_frame
 

@@ -42,7 +42,7 @@ import pandas as pd
 from scipy.stats import t as student_t
 from scipy.stats import trim_mean
 
-from harness.tasks import TASKS
+from harness.core.tasks import TASKS
 from reports.load import DEFAULT_VARIANT, FINISHED, SweepResults, method_sort_key
 
 REPS = 2000

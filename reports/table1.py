@@ -21,7 +21,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from harness.tasks import TASKS
+from harness.core.tasks import TASKS
 from reports.load import FINISHED, TASK_ORDER, SweepResults, method_sort_key, ordered
 
 SMOOTHING_WINDOW = 5

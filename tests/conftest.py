@@ -81,7 +81,7 @@ def one_thread():
 @pytest.fixture(scope="module")
 def demos(demos_dir):
     """One Hopper-v5 expert trajectory of the paper's (~1000 transitions)."""
+    from harness.core.tasks import get_task
     from harness.demos import load_demos
-    from harness.tasks import get_task
 
     return load_demos("expert", get_task("Hopper-v5"), demos_dir).select([0])

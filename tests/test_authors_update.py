@@ -25,7 +25,7 @@ from unittest import mock
 import gymnasium as gym
 import numpy as np
 
-from harness.trainer import Trainer
+from harness.trial.trainer import Trainer
 from tests.conftest import TINY_PARAMS
 from tests.test_trainer import tiny_run
 

@@ -15,11 +15,11 @@ import torch
 from algorithms.stochastic import TanhGaussianActor, weighted_log_likelihood_loss
 from baselines.awac import AWAC
 from baselines.iql import IQL, expectile_loss
-from harness.config import ConfigError
-from harness.registry import ALGORITHMS
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE
-from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.core.rundir import ACTOR_FILE, CHECKPOINT_FILE
+from harness.core.tasks import get_task
+from harness.trial.config import ConfigError
+from harness.trial.registry import ALGORITHMS
+from harness.trial.trainer import Trainer
 from tests.test_baselines import (
     ACT_DIM,
     OBS_DIM,

@@ -23,12 +23,12 @@ from baselines.redq_bc import REDQBC
 from baselines.redq_lfd import REDQLfD
 from baselines.td3 import TD3, TD3BCInit, TD3Config, TD3LfD
 from baselines.td3_bc import TD3BC
-from harness.config import RunConfig
-from harness.evaluate import load_policy
-from harness.registry import ALGORITHMS
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC
-from harness.tasks import get_task
-from harness.trainer import PRETRAINED_EVALUATION, Trainer
+from harness.commands.eval import load_policy
+from harness.core.rundir import ACTOR_FILE, CHECKPOINT_FILE, METRICS_FILE, NOT_DETERMINISTIC
+from harness.core.tasks import get_task
+from harness.trial.config import RunConfig
+from harness.trial.registry import ALGORITHMS
+from harness.trial.trainer import PRETRAINED_EVALUATION, Trainer
 
 BASELINES = tuple(name for name in ALGORITHMS if name != "asilfd")  # every registered method is covered
 HOPPER = get_task("Hopper-v5")

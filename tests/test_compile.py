@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from harness.cli import main
-from harness.registry import get_algo
+from harness.core.tasks import get_task
 from harness.sweep.grid import expand, load_sweep
-from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.trial.registry import get_algo
+from harness.trial.trainer import Trainer
 from tests.test_precision import one_batch
 from tests.test_sweep import write_sweep
 from tests.test_trainer import metrics, tiny_run, train

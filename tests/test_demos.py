@@ -5,8 +5,8 @@ import zipfile
 import numpy as np
 import pytest
 
+from harness.core.tasks import TASKS
 from harness.demos import DemoError, MissingDemos, load_demo_file, load_demos
-from harness.tasks import TASKS
 
 # task → (quality, trajectories' returns to 0.5, lengths) as measured on the files.
 EXPECTED = {

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from harness.cli import main
+from harness.core.tasks import TASKS
 from harness.demos import DemoError, ensure_demos, load_demo_file, load_demos
 from harness.demos.canonical import FORMAT, canonical_arrays, save_canonical
 from harness.demos.generate import Snapshot, choose_snapshots
 from harness.demos.sources import SOURCES, select_sources
-from harness.tasks import TASKS
 from tests.conftest import DEMOS_DIR
 
 SHARED = DEMOS_DIR  # the demos directory of the demos_dir fixture (conftest.py)
@@ -391,7 +391,7 @@ def test_choose_snapshots():
 
 
 def test_generate_tiny(capsys, tmp_path):
-    from harness.registry import ALGORITHMS
+    from harness.trial.registry import ALGORITHMS
 
     algo = "td3" if "td3" in ALGORITHMS else "asilfd"
     demos, work = tmp_path / "demos", tmp_path / "gen"

@@ -13,7 +13,7 @@ import torch
 from algorithms import buffers, off_policy
 from algorithms.base import Transition
 from algorithms.buffers import BATCH_FIELDS, ExperienceBuffer, ExperienceBufferConfig, ReplayBuffer
-from harness.trainer import Trainer
+from harness.trial.trainer import Trainer
 from tests.test_trainer import metrics, tiny_run, train
 
 CPU = torch.device("cpu")

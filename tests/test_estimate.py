@@ -7,8 +7,8 @@ from types import SimpleNamespace
 import pytest
 
 from harness.cli import main
-from harness.probe import Rates, trial_seconds
 from harness.sweep.estimate import wall_time
+from harness.trial.probe import Rates, trial_seconds
 from tests.test_sweep import write_sweep
 
 

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.envs import make_env, run_episode
-from harness.errors import HarnessError
-from harness.evaluate import evaluate, load_policy
-from harness.rundir import CHECKPOINT_FILE, write_status
-from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.commands.eval import evaluate, load_policy
+from harness.core.errors import HarnessError
+from harness.core.rundir import CHECKPOINT_FILE, write_status
+from harness.core.tasks import get_task
+from harness.trial.envs import make_env, run_episode
+from harness.trial.trainer import Trainer
 from tests.conftest import TINY_PARAMS
 from tests.test_trainer import tiny_run, train
 

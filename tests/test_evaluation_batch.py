@@ -1,7 +1,7 @@
 """Evaluation episodes played together return exactly what each returns alone.
 
 The trainer plays its K evaluation episodes at once, one policy call per step on the (K, obs_dim)
-observations of the running episodes (``harness.envs.run_episodes``). That is only the same
+observations of the running episodes (``harness.trial.envs.run_episodes``). That is only the same
 evaluation if a row's action does not depend on the batch it is in: a plain batched matrix
 product does (its kernel, and so its rounding, follows the batch's shape), and a few float32 ulps
 are enough for a MuJoCo episode to diverge. ``Algorithm.evaluation_actions`` computes every row
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 import torch
 
-from harness.envs import make_env, run_episode, run_episodes
-from harness.registry import ALGORITHMS
-from harness.tasks import get_task
-from harness.trainer import eval_seed
+from harness.core.tasks import get_task
+from harness.trial.envs import make_env, run_episode, run_episodes
+from harness.trial.registry import ALGORITHMS
+from harness.trial.trainer import eval_seed
 from tests.conftest import TINY_PARAMS
 
 pytestmark = pytest.mark.usefixtures("one_thread")

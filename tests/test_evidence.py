@@ -181,7 +181,7 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
 
 
 def test_each_trials_code_version_and_cpu_are_reported_where_recorded(tmp_path):
-    from harness.provenance import record_segment
+    from harness.core.provenance import record_segment
     from reports.pdf import metadata
 
     copy_reference(tmp_path)

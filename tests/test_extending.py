@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from harness.cli import main
-from harness.registry import ALGORITHMS, PLUGINS_ENV
+from harness.trial.registry import ALGORITHMS, PLUGINS_ENV
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -29,7 +29,7 @@ import torch
 
 from algorithms.base import Algorithm
 from algorithms.networks import Actor
-from harness.registry import AlgoEntry, register
+from harness.trial.registry import AlgoEntry, register
 
 
 @dataclass(frozen=True)

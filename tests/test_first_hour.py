@@ -12,9 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from harness.core.tasks import get_task
 from harness.demos.naming import DEMOS_DIR_ENV, default_demos_dir
-from harness.envs import make_env
-from harness.tasks import get_task
+from harness.trial.envs import make_env
 from tests import conftest
 
 

@@ -20,10 +20,10 @@ import torch
 import yaml
 
 from harness.cli import main
+from harness.core.errors import HarnessError
+from harness.core.tasks import get_task
 from harness.demos.canonical import save_canonical
 from harness.demos.loading import load_demos
-from harness.errors import HarnessError
-from harness.tasks import get_task
 
 HOPPER = get_task("Hopper-v5")
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=16",
@@ -110,7 +110,7 @@ def test_lock_falls_back_to_a_lock_file_where_a_directory_cannot_be_locked(monke
     import fcntl
     import stat
 
-    from harness.locks import DirectoryLock, LockedError
+    from harness.core.locks import DirectoryLock, LockedError
 
     real = fcntl.flock
 
@@ -255,9 +255,9 @@ def test_bad_parameter_values_are_refused_before_anything_is_written(capsys, tmp
 
 
 def test_a_diverging_run_stops_keeps_its_checkpoint_and_says_failed(capsys, tmp_path, demos_dir, monkeypatch):
-    import harness.trainer
+    import harness.trial.trainer
 
-    real = harness.trainer.run_episodes
+    real = harness.trial.trainer.run_episodes
     calls = {"n": 0}
 
     def diverging(envs, policy, seeds, between_steps=None):  # from the second evaluation on
@@ -265,7 +265,7 @@ def test_a_diverging_run_stops_keeps_its_checkpoint_and_says_failed(capsys, tmp_
         returns = real(envs, policy, seeds, between_steps)
         return [float("nan")] * len(returns) if calls["n"] >= 2 else returns
 
-    monkeypatch.setattr(harness.trainer, "run_episodes", diverging)
+    monkeypatch.setattr(harness.trial.trainer, "run_episodes", diverging)
     out = tmp_path / "r"
     code = main(run_args(demos_dir, out))
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness:")]
@@ -587,7 +587,7 @@ def test_a_huge_integer_in_a_sweep_file_is_one_line(capsys, tmp_path):  # was a 
 
 
 def test_shown_is_short_and_cheap_for_any_value():
-    from harness.errors import SHOWN_CHARS, shown
+    from harness.core.errors import SHOWN_CHARS, shown
 
     bomb = yaml.safe_load(alias_bomb(30))  # 10³⁰ items
     for value in (bomb, "y" * 10**6, 10**5000, -(10**5000), {str(i): i for i in range(10**5)}):
@@ -596,7 +596,7 @@ def test_shown_is_short_and_cheap_for_any_value():
 
 
 def test_an_error_line_is_bounded_and_printable():
-    from harness.errors import MESSAGE_CHARS, bounded
+    from harness.core.errors import MESSAGE_CHARS, bounded
 
     assert bounded("cannot be read: \x1b[1mdo this\x1b[0m\nand that") == "cannot be read: ?[1mdo this?[0m and that"
     long = bounded("start " + "x" * 10**6 + " end")
@@ -727,11 +727,11 @@ def test_eval_options_out_of_range(capsys, trained, tmp_path, extra, needle):
     (lambda tmp: tmp / "dir.gif", "is a directory"),
 ])
 def test_an_unwritable_video_path_is_refused_before_rendering(capsys, trained, tmp_path, monkeypatch, where, needle):
-    import harness.evaluate
+    import harness.commands.eval
 
     (tmp_path / "file").write_text("a file")
     (tmp_path / "dir.gif").mkdir()
-    monkeypatch.setattr(harness.evaluate, "load_policy", lambda *a, **k: pytest.fail("loaded before the check"))
+    monkeypatch.setattr(harness.commands.eval, "load_policy", lambda *a, **k: pytest.fail("loaded before the check"))
     refused(capsys, ["eval", str(trained), "--video", str(where(tmp_path))], [trained, tmp_path], "--video", needle)
 
 
@@ -742,7 +742,7 @@ def test_a_video_that_cannot_be_written_is_one_error_and_no_file(capsys, tmp_pat
     import gc
     import resource
 
-    from harness.evaluate import write_video
+    from harness.commands.eval import write_video
 
     pytest.importorskip("imageio_ffmpeg")
     frames = [np.random.default_rng(k).integers(0, 255, (480, 480, 3), np.uint8) for k in range(8)]
@@ -775,10 +775,10 @@ def test_eval_of_a_run_whose_config_names_another_task(capsys, run_copy, extra, 
 
 
 def test_a_full_disk_at_a_checkpoint_says_so_and_keeps_the_last_one(capsys, run_copy, monkeypatch):
-    import harness.files
+    import harness.core.files
 
     kept = (run_copy / "checkpoint.pt").read_bytes()
-    real = harness.files.tempfile.mkstemp
+    real = harness.core.files.tempfile.mkstemp
 
     def full_disk(prefix: str = "", **kwargs):  # torch said only "unexpected pos N vs M"
         fd, name = real(prefix=prefix, **kwargs)
@@ -787,7 +787,7 @@ def test_a_full_disk_at_a_checkpoint_says_so_and_keeps_the_last_one(capsys, run_
             fd = os.open("/dev/full", os.O_WRONLY)
         return fd, name
 
-    monkeypatch.setattr(harness.files.tempfile, "mkstemp", full_disk)
+    monkeypatch.setattr(harness.core.files.tempfile, "mkstemp", full_disk)
     code = main(["run", "--resume", str(run_copy), "--steps", "180", "--no-progress"])
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness:")]
     assert code == 2 and err == [f"harness: error: {run_copy / 'checkpoint.pt'}: No space left on device"], err

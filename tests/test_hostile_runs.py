@@ -18,7 +18,7 @@ import torch
 import yaml
 
 from harness.cli import main
-from harness.rundir import NOT_DETERMINISTIC, read_status
+from harness.core.rundir import NOT_DETERMINISTIC, read_status
 from tests.test_hostile import TINY, refused
 
 
@@ -81,7 +81,7 @@ def tune_args(storage: Path, demos_dir: Path, *extra: str) -> list[str]:
 def test_a_second_tuner_of_a_running_study_is_refused_before_it_touches_it(capsys, tmp_path, demos_dir):
     import optuna
 
-    from harness.tune import TuneOptions, Tuning
+    from harness.tune.study import TuneOptions, Tuning
 
     storage = tmp_path / "results"
     first = Tuning(TuneOptions(task="Hopper-v5", storage=str(storage), budget="paper", steps=400, eval_every=200,
@@ -102,7 +102,7 @@ def test_a_second_tuner_of_a_running_study_is_refused_before_it_touches_it(capsy
 def test_a_restarted_study_draws_new_parameters_instead_of_replaying_trial_0(tmp_path):
     import optuna
 
-    from harness.tune import TuneOptions, Tuning
+    from harness.tune.study import TuneOptions, Tuning
 
     options = TuneOptions(task="Hopper-v5", storage=str(tmp_path), budget="paper", steps=400)
     tuning = Tuning(options)

@@ -25,10 +25,10 @@ from algorithms.networks import Actor
 from baselines.dac import DAC
 from baselines.opolo import OPOLO
 from baselines.sail import SAIL
-from harness.registry import ALGORITHMS
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE
-from harness.tasks import get_task
-from harness.trainer import Trainer
+from harness.core.rundir import ACTOR_FILE, CHECKPOINT_FILE
+from harness.core.tasks import get_task
+from harness.trial.registry import ALGORITHMS
+from harness.trial.trainer import Trainer
 from tests.test_baselines import assert_resume_equals_an_uninterrupted_run, read_metrics, small_run
 from tests.test_cli import one_line_error, run_cli
 

@@ -75,14 +75,16 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     """A project module imported inside a function would hide a cycle or a start-up cost; only
     the command modules defer the modules that pull in Ray or torch, and say so."""
     deferred_ok = {  # importer → project modules it may import inside functions
-        "harness.cli": {"harness.trainer", "harness.registry", "harness.run_tracking",  # torch, mlflow
-                        "harness.device"},  # torch, for --dry-run's precision
-        "harness.algos": {"harness.registry"},  # torch
-        "harness.evaluate": {"harness.registry", "harness.trainer"},  # torch
-        "harness.sweep.cli": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
-        "harness.report": {"reports", "reports.stats", "reports.load", "reports.pdf", "reports.runs"},  # pandas
-        "harness.tune": {"harness.registry", "harness.trainer", "harness.device",  # torch
-                         "harness.sweep.driver"},  # Ray: only with --parallel
+        "harness.commands.run": {"harness.trial.trainer", "harness.trial.registry",  # torch
+                                 "harness.trial.tracking",  # mlflow
+                                 "harness.trial.device"},  # torch, for --dry-run's precision
+        "harness.commands.algos": {"harness.trial.registry"},  # torch
+        "harness.commands.eval": {"harness.trial.registry", "harness.trial.trainer"},  # torch
+        "harness.commands.sweep": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
+        "harness.commands.report": {"reports", "reports.stats", "reports.load", "reports.pdf",  # pandas
+                                    "reports.runs"},
+        "harness.tune.study": {"harness.trial.registry", "harness.trial.trainer", "harness.trial.device",  # torch
+                               "harness.sweep.driver"},  # Ray: only with --parallel
     }
     modules = project_modules()
     for m, path in modules.items():
@@ -105,7 +107,8 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
 
 def test_reports_and_the_shared_modules_import_without_torch():
     code = ("import sys, reports.pdf, reports.figures, reports.stats, reports.table1, reports.load, "
-            "harness.errors, harness.tasks, harness.rundir, harness.config, harness.sweep.budgets; "
-            "print(sorted(m for m in ('torch', 'gymnasium', 'harness.envs', 'harness.trainer') if m in sys.modules))")
+            "harness.core.errors, harness.core.tasks, harness.core.rundir, harness.trial.config, "
+            "harness.sweep.budgets; print(sorted(m for m in ('torch', 'gymnasium', 'harness.trial.envs', "
+            "'harness.trial.trainer') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr

@@ -14,12 +14,12 @@ from algorithms.asilfd import ASILfD
 from algorithms.base import Batch
 from algorithms.precision import cpu_flags, emulated_bf16_warning, resolve_precision, update_precision
 from harness.cli import main
-from harness.config import read_config_file
-from harness.registry import get_algo
+from harness.core.tasks import get_task
 from harness.sweep.driver import SweepOptions, emulated_bf16_note, plan
 from harness.sweep.grid import expand, load_sweep
-from harness.tasks import get_task
-from harness.trainer import Trainer, read_run_config
+from harness.trial.config import read_config_file
+from harness.trial.registry import get_algo
+from harness.trial.trainer import Trainer, read_run_config
 from tests.test_sweep import write_sweep
 from tests.test_trainer import metrics, tiny_run, train
 

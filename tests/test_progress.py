@@ -25,7 +25,7 @@ def test_the_final_table_is_printed_once(capsys):
 
 
 def test_the_trainer_reports_progress_every_few_hundred_steps(tmp_path, demos_dir):
-    from harness.trainer import PROGRESS_EVERY, Trainer
+    from harness.trial.trainer import PROGRESS_EVERY, Trainer
     from tests.conftest import TINY_PARAMS
     from tests.test_trainer import tiny_run
 

@@ -10,10 +10,10 @@ import pytest
 import torch
 
 from algorithms.precision import cpu_flags
-from harness import provenance
-from harness.rundir import PROVENANCE_FILE
-from harness.trainer import Trainer
-from harness.validate import CorruptFile
+from harness.core import provenance
+from harness.core.rundir import PROVENANCE_FILE
+from harness.core.validate import CorruptFile
+from harness.trial.trainer import Trainer
 from tests.test_trainer import tiny_run, train
 
 REPO = Path(__file__).resolve().parents[1]

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from harness.cli import main
-from harness.errors import HarnessError
-from harness.rundir import write_status
+from harness.core.errors import HarnessError
+from harness.core.rundir import write_status
 from reports.runs import config_table, load_runs
 from tests.conftest import TINY_PARAMS
 from tests.test_reports import pdf_pages

@@ -16,8 +16,8 @@ import pandas as pd
 import pytest
 from scipy.stats import trim_mean
 
-from harness.errors import HarnessError
-from harness.tasks import TASKS
+from harness.core.errors import HarnessError
+from harness.core.tasks import TASKS
 from reports import stats
 from reports.load import grid_step, load_sweep, resolve_sweep
 from reports.table1 import format_steps, seed_mean_curve, smooth, surpass_step, table1
@@ -157,8 +157,8 @@ def test_probability_of_improvement():
 def write_sweep(root: Path, name: str, demos_dir: Path) -> Path:
     """Train every trial of GRID with the harness's trainer into the docs/results.md layout and
     write trial.json and sweep.json as the sweep runner does."""
-    from harness.config import RunConfig
-    from harness.trainer import Trainer
+    from harness.trial.config import RunConfig
+    from harness.trial.trainer import Trainer
 
     sweep_dir = root / name
     entries = []

@@ -9,9 +9,9 @@ import re
 import pytest
 import yaml
 
-from harness.algos import field_docs, parameter_rows
 from harness.cli import main
-from harness.registry import ALGORITHMS
+from harness.commands.algos import field_docs, parameter_rows
+from harness.trial.registry import ALGORITHMS
 from tests.test_cli import TINY, one_line_error, run_cli
 from tests.test_trainer import metrics
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from harness.config import read_yaml
 from harness.sweep.tracking import flatten
+from harness.trial.config import read_yaml
 from tests.test_cli import TINY, run_cli
 
 

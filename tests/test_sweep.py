@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.rundir import demos_tag, safe_id
+from harness.core.rundir import demos_tag, safe_id
 from harness.sweep import grid
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import expand, load_sweep, parse_only, select

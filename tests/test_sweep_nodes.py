@@ -10,7 +10,7 @@ def test_trials_train_on_demos_the_driver_shipped_even_where_the_node_sees_none(
                                                                                  monkeypatch):
     import ray
 
-    from harness.rundir import is_finished, trial_dir
+    from harness.core.rundir import is_finished, trial_dir
     from harness.sweep.driver import SweepOptions, run_sweep
     from tests.test_sweep import BUDGET, write_sweep
 

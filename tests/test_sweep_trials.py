@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from harness.rundir import read_status
+from harness.core.rundir import read_status
 from harness.sweep import stop
 from harness.sweep.grid import expand, load_sweep
 from tests.test_sweep import BUDGET, _csv_rows, _mlflow, write_sweep

@@ -13,10 +13,11 @@ import gymnasium as gym
 import pytest
 import torch
 
-from harness import envs, tasks
-from harness.config import RunConfig
-from harness.rundir import NOT_DETERMINISTIC, read_status
-from harness.trainer import Interrupted, Trainer
+from harness.core import tasks
+from harness.core.rundir import NOT_DETERMINISTIC, read_status
+from harness.trial import envs
+from harness.trial.config import RunConfig
+from harness.trial.trainer import Interrupted, Trainer
 from tests.conftest import TINY_PARAMS
 
 
@@ -221,7 +222,7 @@ def test_a_stop_inside_an_episode_saves_it_and_the_resumed_run_is_the_uninterrup
 def test_a_stop_during_an_evaluation_reruns_that_evaluation_on_resume(tmp_path, demos_dir, monkeypatch, evaluation):
     """Evaluations of two episodes (played together) at ~200, ~400 and the final one at 600: the
     stop comes at the third step of the second evaluation or of the final one."""
-    from harness import trainer as trainer_module
+    from harness.trial import trainer as trainer_module
 
     run = tiny_run(demos_dir)
     trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "stopped", progress=False)

@@ -13,8 +13,8 @@ import time
 import pytest
 import yaml
 
-from harness.errors import ConfigError, HarnessError
-from harness.tuned import resolve_tuned, suggest_lambda
+from harness.core.errors import ConfigError, HarnessError
+from harness.tune.tuned import resolve_tuned, suggest_lambda
 
 TINY = ["--set", "hidden=[16,16]", "--set", "num_critics=2", "--set", "batch_size=32", "--set", "start_steps=100"]
 
@@ -41,8 +41,8 @@ def test_lambda_tuned_resolves_and_rescales(tmp_path, monkeypatch):
 def test_search_space_is_valid_for_asilfd():
     import optuna
 
-    from harness.registry import get_algo
-    from harness.tasks import get_task
+    from harness.core.tasks import get_task
+    from harness.trial.registry import get_algo
 
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     seen = set()
@@ -113,7 +113,7 @@ def test_study_killed_mid_trial_resumes_that_trial(tmp_path, demos_dir):
 
 
 def test_the_printed_instruction_reads_the_file_where_it_was_written(tmp_path, monkeypatch):
-    from harness.tuned import how_to_use, tuned_file
+    from harness.tune.tuned import how_to_use, tuned_file
 
     monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path / "default"))
     content = yaml.safe_dump({"task": "Hopper-v5", "steps": 1000, "params": {"lambda0": 0.7}})
@@ -210,7 +210,7 @@ def test_two_tasks_in_parallel_on_ray_and_the_printed_path_serves_both(tmp_path,
 
 
 def test_tuned_keys_name_their_space_and_refuse_what_is_not_theirs(tmp_path, monkeypatch):
-    from harness.tuned import how_to_use, tuned_file
+    from harness.tune.tuned import how_to_use, tuned_file
 
     monkeypatch.setenv("HARNESS_TUNED_DIR", str(tmp_path))
     tuned_file("Hopper-v5", space="ratio").write_text(yaml.safe_dump(
@@ -247,7 +247,7 @@ def test_tune_refuses_fixing_what_it_tunes_and_repeated_seeds(tmp_path, capsys):
 @pytest.mark.slow
 def test_parallel_resume_continues_a_running_trial_with_its_parameters(tmp_path, demos_dir):
     from harness.cli import main
-    from harness.tune import TuneOptions, Tuning
+    from harness.tune.study import TuneOptions, Tuning
 
     common = ["--task", "Hopper-v5", "--seeds", "10,20", "--trials", "2", "--parallel", "2", "--budget", "paper",
               "--steps", "400", "--eval-every", "200", "--eval-episodes", "1", "--storage", str(tmp_path / "results"),
@@ -268,7 +268,7 @@ def test_parallel_resume_continues_a_running_trial_with_its_parameters(tmp_path,
 def test_a_lambda_study_from_before_spaces_resumes(tmp_path):
     import optuna
 
-    from harness.tune import TuneOptions, Tuning
+    from harness.tune.study import TuneOptions, Tuning
 
     tuning = Tuning(TuneOptions(task="Hopper-v5", storage=str(tmp_path)))
     tuning.dir.mkdir(parents=True)

@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from algorithms.base import Demonstrations
+from harness.core.files import atomic_write_bytes
+from harness.core.tasks import TaskSpec
 from harness.demos.errors import DemoError
-from harness.files import atomic_write_bytes
-from harness.tasks import TaskSpec
 
 FORMAT_KEY = "format"
 FORMAT = "asilfd-harness-demos/1"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.errors import HarnessError
-from harness.tasks import TaskSpec
+from harness.core.errors import HarnessError
+from harness.core.tasks import TaskSpec
 
 
 class DemoError(HarnessError):

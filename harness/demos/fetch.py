@@ -20,11 +20,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.core.files import atomic_output
+from harness.core.locks import locked
 from harness.demos.errors import FetchError
 from harness.demos.naming import file_glob
 from harness.demos.sources import DemoSource, resolve_base_url
-from harness.files import atomic_output
-from harness.locks import locked
 
 TIMEOUT_S = 30.0
 DEADLINE_S = 600.0

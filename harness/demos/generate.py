@@ -30,15 +30,15 @@ import torch
 
 from algorithms.base import Demonstrations
 from algorithms.networks import Actor
-from harness.config import RunConfig, build
+from harness.core.files import atomic_torch_save, atomic_write_bytes
+from harness.core.tasks import TaskSpec
 from harness.demos.errors import DemoError
 from harness.demos.naming import FOLDERS, file_glob, resolve_demos_dir, set_dir
 from harness.demos.store import check_set_name, store_file
-from harness.envs import make_env, run_episode
-from harness.files import atomic_torch_save, atomic_write_bytes
-from harness.registry import get_algo
-from harness.tasks import TaskSpec
-from harness.trainer import Trainer
+from harness.trial.config import RunConfig, build
+from harness.trial.envs import make_env, run_episode
+from harness.trial.registry import get_algo
+from harness.trial.trainer import Trainer
 
 IMPERFECT_TARGET = 0.45
 IMPERFECT_BAND = (0.40, 0.50)

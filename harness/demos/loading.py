@@ -18,13 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from algorithms.base import Demonstrations
+from harness.core.errors import did_you_mean, shown
+from harness.core.tasks import TaskSpec
 from harness.demos.canonical import is_canonical, load_canonical
 from harness.demos.errors import DemoError, MissingDemos
 from harness.demos.minari import load_minari_demos
 from harness.demos.naming import DEMO_SETS, PAPER_QUALITIES, file_glob, is_set_name, resolve_demos_dir, set_dir
 from harness.demos.paper_format import load_paper_file
-from harness.errors import did_you_mean, shown
-from harness.tasks import TaskSpec
 
 MAX_FILE_BYTES = 2 * 1024**3
 MAX_ARRAY_BYTES = 2 * 1024**3

@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from algorithms.base import Demonstrations
+from harness.core.errors import reason
+from harness.core.tasks import TaskSpec
 from harness.demos.errors import DemoError
-from harness.envs import make_env
-from harness.errors import reason
-from harness.tasks import TaskSpec
+from harness.trial.envs import make_env
 
 INSTALL_HINT = "pip install 'asilfd-harness[minari]' (or: pip install 'minari[arrow]')"
 MAX_TRANSITIONS = 20_000_000

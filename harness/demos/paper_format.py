@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from algorithms.base import Demonstrations
+from harness.core.tasks import TaskSpec
 from harness.demos.errors import DemoError
-from harness.tasks import TaskSpec
 
 REQUIRED_KEYS = ("obs", "actions", "rewards", "episode_returns")
 READ_KEYS = (*REQUIRED_KEYS, "next_obs")

@@ -1,6 +1,6 @@
 """The demos directory as a store: fetch-on-demand, import, and an inventory of what is there.
 
-``ensure_demos`` is what ``harness run`` (``harness.trainer.load_run_demos``) and ``harness sweep`` call: it
+``ensure_demos`` is what ``harness run`` (``harness.trial.trainer.load_run_demos``) and ``harness sweep`` call: it
 loads a demo set and, when one of the paper's sets is missing, fetches it first (one line on
 stderr). The directory's layout and names: ``naming.py``.
 """
@@ -18,6 +18,9 @@ from typing import Any
 import numpy as np
 
 from algorithms.base import Demonstrations
+from harness.core.files import atomic_write_bytes
+from harness.core.locks import locked
+from harness.core.tasks import FAMILIES, TASKS, TaskSpec
 from harness.demos.canonical import is_canonical, read_header, save_canonical
 from harness.demos.errors import DemoError, FetchError, MissingDemos
 from harness.demos.fetch import fetch_source, sha256_of
@@ -36,9 +39,6 @@ from harness.demos.naming import (
 )
 from harness.demos.paper_format import READ_KEYS
 from harness.demos.sources import KNOWN_SHA256, paper_source, resolve_base_url
-from harness.files import atomic_write_bytes
-from harness.locks import locked
-from harness.tasks import FAMILIES, TASKS, TaskSpec
 
 
 def _stderr(message: str) -> None:

@@ -13,10 +13,10 @@ import fnmatch
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from harness.config import to_dict
-from harness.errors import suggest
+from harness.core.errors import suggest
+from harness.core.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 from harness.sweep.errors import SweepError
-from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
+from harness.trial.config import to_dict
 
 
 @dataclass(frozen=True)

@@ -42,11 +42,12 @@ from ray.tune.execution.placement_groups import resource_dict_to_pg_factory
 
 from algorithms.base import Demonstrations
 from algorithms.precision import emulated_bf16_warning
+from harness.core.errors import HarnessError
+from harness.core.files import atomic_write_bytes
+from harness.core.locks import locked
+from harness.core.rundir import SWEEP_FILE, is_finished, read_status, trial_dir
+from harness.core.tasks import get_task
 from harness.demos import ensure_demos
-from harness.errors import HarnessError
-from harness.files import atomic_write_bytes
-from harness.locks import locked
-from harness.rundir import SWEEP_FILE, is_finished, read_status, trial_dir
 from harness.sweep import stop
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import Trial, effective_budget, expand, load_sweep, select
@@ -55,7 +56,6 @@ from harness.sweep.state import read_state
 from harness.sweep.stop import stop_on_signals
 from harness.sweep.tracking import end_sweep_run, first_line, git_commit, start_sweep_run, ui_command, warn
 from harness.sweep.worker import demos_key, run_trial, trial_memory, tune_trial_id
-from harness.tasks import get_task
 
 RAY_DIR = "ray"
 OBJECT_STORE_BYTES = 200 * 1024**2  # only the demo arrays pass through Ray's object store (~0.5 MB a set)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from harness.errors import ConfigError
+from harness.core.errors import ConfigError
 
 
 class SweepError(ConfigError):

@@ -1,7 +1,7 @@
 """``harness sweep NAME --estimate``: the wall time of a grid on this machine, before launching it.
 
 Each distinct configuration of the grid (algorithm × task × variant: what sets a trial's speed;
-seeds and demo sets do not) is probed once on this machine (``harness.probe``: a few hundred
+seeds and demo sets do not) is probed once on this machine (``harness.trial.probe``: a few hundred
 online, pre-training and evaluation steps at the trial's threads, precision and device). A trial's
 time is then its budget at those rates, evaluations taken at full episode length, so the estimate
 errs long for tasks whose episodes end early. The grid's wall time packs the trials, longest first,
@@ -22,11 +22,11 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from harness.device import resolve_device
-from harness.probe import Rates, probe, random_demos, trial_seconds
-from harness.registry import get_algo
+from harness.core.tasks import get_task
 from harness.sweep.grid import Trial
-from harness.tasks import get_task
+from harness.trial.device import resolve_device
+from harness.trial.probe import Rates, probe, random_demos, trial_seconds
+from harness.trial.registry import get_algo
 
 PROBE_STEPS = 200
 

@@ -1,7 +1,7 @@
 """The grid of a sweep: its trials, each with its id and resolved configuration.
 
 A trial id names the trial's run directory ``<sweep dir>/trials/<trial id>/``; ids follow the one
-rule of ``harness.rundir.safe_id``, so a sweep started by an earlier version resumes into the
+rule of ``harness.core.rundir.safe_id``, so a sweep started by an earlier version resumes into the
 same directories.
 """
 
@@ -15,15 +15,15 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.precision import resolve_precision
-from harness.config import RunConfig, build, to_dict
-from harness.errors import HarnessError, suggest
-from harness.registry import get_algo
-from harness.rundir import demos_tag, safe_id
+from harness.core.errors import HarnessError, suggest
+from harness.core.rundir import demos_tag, safe_id
+from harness.core.tasks import get_task
 from harness.sweep.budgets import Budget, scale_params, with_steps
 from harness.sweep.errors import SweepError
 from harness.sweep.schema import Sweep, Variant, read_sweep_file
-from harness.tasks import get_task
-from harness.tuned import resolve_tuned
+from harness.trial.config import RunConfig, build, to_dict
+from harness.trial.registry import get_algo
+from harness.tune.tuned import resolve_tuned
 
 
 @dataclass(frozen=True)

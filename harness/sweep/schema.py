@@ -47,12 +47,12 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.precision import PRECISION_CHOICES
-from harness.config import read_yaml
-from harness.errors import ConfigError, HarnessError, shown, suggest
-from harness.registry import ALGORITHMS
+from harness.core.errors import ConfigError, HarnessError, shown, suggest
+from harness.core.tasks import PAPER_SEEDS, get_task
 from harness.sweep.budgets import DEFAULT_BUDGETS, Budget
 from harness.sweep.errors import SweepError
-from harness.tasks import PAPER_SEEDS, get_task
+from harness.trial.config import read_yaml
+from harness.trial.registry import ALGORITHMS
 
 MAX_TRIALS = 2000
 """the default cap on a sweep's grid (the paper's full grid: 6 methods × 4 tasks × 3 demo sets ×

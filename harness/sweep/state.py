@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from harness import validate
+from harness.core import validate
 from harness.sweep.errors import SweepError
 
 

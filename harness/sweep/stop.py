@@ -3,7 +3,7 @@
 The driver's handler (``stop_on_signals``) does not stop Ray Tune (which would end the trials'
 processes mid-step); it writes ``<sweep dir>/.stop``, holding the signal's number. Every trial
 watches for that file (``watch``) and asks its trainer to stop, which saves a checkpoint and
-``status.json`` at its next step (``harness.trainer``) and returns, so Tune sees the trial end
+``status.json`` at its next step (``harness.trial.trainer``) and returns, so Tune sees the trial end
 and the driver reads every trial's real step back from its run directory; trials not started yet
 return at once. The driver then exits 130 (SIGINT) or 143 (SIGTERM) with the resume command. A
 second signal stops the driver at once (the trials keep their last checkpoints). The file lives

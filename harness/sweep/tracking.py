@@ -38,10 +38,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from harness import validate
-from harness.config import read_yaml
-from harness.files import atomic_write_bytes
-from harness.rundir import ACTOR_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog
+from harness.core import validate
+from harness.core.files import atomic_write_bytes
+from harness.core.rundir import ACTOR_FILE, CONFIG_FILE, METRICS_FILE, MetricsLog
+from harness.trial.config import read_yaml
 
 RUN_FILE = "mlflow_run.json"
 DB_FILE = "mlflow.db"

@@ -25,14 +25,14 @@ from ray import tune
 
 from algorithms.base import Demonstrations
 from algorithms.buffers import transition_bytes
-from harness.files import atomic_write_bytes
-from harness.registry import get_algo
-from harness.rundir import CONFIG_FILE, TRIAL_FILE, trial_dir
+from harness.core.files import atomic_write_bytes
+from harness.core.rundir import CONFIG_FILE, TRIAL_FILE, trial_dir
+from harness.core.tasks import get_task
 from harness.sweep import stop
 from harness.sweep.grid import Trial
 from harness.sweep.tracking import open_tracker
-from harness.tasks import get_task
-from harness.trainer import Interrupted, Trainer
+from harness.trial.registry import get_algo
+from harness.trial.trainer import Interrupted, Trainer
 
 TUNE_CHECKPOINT_FILE = "run_checkpoint.json"
 PROGRESS_KEYS = ("step", "episodes", "eval/return_mean", "eval/return_std", "charts/sps")

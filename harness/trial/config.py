@@ -22,9 +22,9 @@ from typing import Any
 import yaml
 
 from algorithms.precision import PRECISION_CHOICES
-from harness.errors import ConfigError, shown, suggest
-from harness.rundir import recorded_run_keys
-from harness.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
+from harness.core.errors import ConfigError, shown, suggest
+from harness.core.rundir import recorded_run_keys
+from harness.core.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
 
 DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:\d+)?")
 SEED_MAX = 2**32 - 1

@@ -1,4 +1,4 @@
-"""Environments of the benchmark's tasks (``harness.tasks``) and the episode loops: one episode, or
+"""Environments of the benchmark's tasks (``harness.core.tasks``) and the episode loops: one episode, or
 many played together with one policy call per step."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from harness.tasks import TaskSpec
+from harness.core.tasks import TaskSpec
 
 if TYPE_CHECKING:
     import gymnasium as gym

@@ -1,7 +1,7 @@
 """The tuning spaces of ``harness tune`` and the files it writes: ``tuned: SPACE`` and
 ``lambda: tuned`` in a run's or a sweep's parameters (``resolve_tuned``), and the instruction
 that names them (``how_to_use``). No torch, no Ray: ``harness run`` and sweep files read tuned
-files through here. See harness/tune.py for the search."""
+files through here. See harness/tune/study.py for the search."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.schedules import SCHEDULES
-from harness import validate
-from harness.config import read_yaml
-from harness.errors import ConfigError, HarnessError, shown
-from harness.tasks import PAPER_STEPS
+from harness.core import validate
+from harness.core.errors import ConfigError, HarnessError, shown
+from harness.core.tasks import PAPER_STEPS
+from harness.trial.config import read_yaml
 
 TUNED_DIR_ENV = "HARNESS_TUNED_DIR"
 TIME_KEYS = ("lambda_interval", "lambda_horizon")

@@ -7,8 +7,8 @@ from dataclasses import replace
 import torch
 
 from algorithms.precision import resolve_precision
-from harness.config import DEVICE_HELP, DEVICE_PATTERN, RunConfig
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
+from harness.trial.config import DEVICE_HELP, DEVICE_PATTERN, RunConfig
 
 
 def with_resolved_precision(run: RunConfig) -> RunConfig:

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
-from harness.config import build
-from harness.errors import HarnessError, suggest
-from harness.tasks import TaskSpec
+from harness.core.errors import HarnessError, suggest
+from harness.core.tasks import TaskSpec
+from harness.trial.config import build
 
 PLUGINS_ENV = "HARNESS_PLUGINS"
 """comma-separated modules that ``register`` methods of their own, imported with the registry"""

@@ -11,8 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.errors import HarnessError
-from harness.files import check_creatable
+from harness.core.errors import HarnessError
+from harness.core.files import check_creatable
 
 MAX_REPS = 100_000
 """the most bootstrap resamples (each is one pass over every run's scores)"""

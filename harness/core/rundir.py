@@ -8,7 +8,7 @@ A run directory holds
     checkpoint.pt   the latest checkpoint, written atomically
     actor.pt        the final policy weights
     provenance.json the code version, CPU, libraries and precision of each stretch of training
-                    (``harness.provenance``)
+                    (``harness.core.provenance``)
     status.json     {"status": "running" | "finished" | "failed", "step": ...} (failed: with
                     "error", the one-line reason)
 
@@ -28,8 +28,8 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from harness import validate
-from harness.files import atomic_write_bytes
+from harness.core import validate
+from harness.core.files import atomic_write_bytes
 
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.csv"

@@ -1,5 +1,6 @@
-"""``harness tune SPACE``: tune a declared set of A-SILfD parameters with Optuna (the spaces
-and the tuned files: harness/tuned.py).
+"""The study behind ``harness tune SPACE`` (the command: ``harness/commands/tune.py``): tune a
+declared set of A-SILfD parameters with Optuna (the spaces
+and the tuned files: harness/tune/tuned.py).
 
 Spaces (``SPACES``): ``lambda`` (``suggest_lambda``): the schedule (step, linear, exponential,
 cosine, constant), λ₀ (log-uniform 0.05–2), and where they apply the floor λ_min (0–50% of λ₀),
@@ -44,7 +45,6 @@ of a one-run trial; ``trials/<number>/<task>_s<seed>/`` for each run of a larger
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import os
 import sqlite3
@@ -57,14 +57,14 @@ from typing import Any
 
 import numpy as np
 
-from harness.config import RunConfig, parse_overrides
-from harness.errors import HarnessError
-from harness.files import atomic_write_bytes
-from harness.locks import DirectoryLock, LockedError
-from harness.rundir import CONFIG_FILE
+from harness.core.errors import HarnessError
+from harness.core.files import atomic_write_bytes
+from harness.core.locks import DirectoryLock, LockedError
+from harness.core.rundir import CONFIG_FILE
+from harness.core.tasks import get_task
 from harness.sweep.budgets import builtin_budget, scale_params
-from harness.tasks import get_task
-from harness.tuned import SPACES, TUNED_DIR_ENV, TUNED_KEY, get_space, how_to_use, tuned_file
+from harness.trial.config import RunConfig, parse_overrides
+from harness.tune.tuned import TUNED_KEY, get_space, how_to_use, tuned_file
 
 STUDY_DB = "optuna.db"
 
@@ -79,7 +79,7 @@ def train_run(run: RunConfig, overrides: dict[str, Any], run_dir: Path,
               on_return: Callable[[list[float]], None] | None = None) -> list[float]:
     """Train one run of a trial (or continue its directory) and return its evaluation returns;
     ``on_return`` sees the returns so far after each new evaluation."""
-    from harness.trainer import Trainer  # torch: only where a run trains
+    from harness.trial.trainer import Trainer  # torch: only where a run trains
 
     returns: list[float] = []
 
@@ -144,7 +144,7 @@ class Tuning:
 
     def __init__(self, options: TuneOptions):
         # The registry imports torch: `harness run --set tuned=...` reads tuned files without it.
-        from harness.registry import get_algo
+        from harness.trial.registry import get_algo
 
         self.space = get_space(options.space)
         self.tasks = [get_task(name.strip()) for name in options.task.split(",")]
@@ -171,7 +171,7 @@ class Tuning:
             checkpoint_every=budget.checkpoint_every, threads=threads,
         )
         # ``auto`` resolved here, on the driver, so every trial of the study runs at one precision.
-        from harness.device import with_resolved_precision  # torch
+        from harness.trial.device import with_resolved_precision  # torch
 
         self.run = with_resolved_precision(self.run)
         fixed = parse_overrides(options.fixed)
@@ -474,52 +474,3 @@ def run_parallel(tuning: Tuning, study: Any, resumed: list[Any], options: TuneOp
     finally:
         if started_here:
             ray.shutdown()
-
-
-# ---------------------------------------------------------------------- the command
-def _seeds(text: str) -> list[int]:
-    try:
-        return [int(x) for x in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers") from None
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=list(SPACES), metavar="SPACE",
-                        help=f"what to tune: {' | '.join(SPACES)} (A-SILfD's λ schedule, B_e's share α, both)")
-    parser.add_argument("--task", "--tasks", dest="task", required=True,
-                        help="task, e.g. Hopper-v5, or several, comma-separated: a trial scores the mean over them")
-    parser.add_argument("--trials", type=int, default=20, help="trials to finish (completed or pruned; default 20)")
-    parser.add_argument("--budget", default="short", help="budget of each trial: smoke | short | paper (default short)")
-    parser.add_argument("--steps", type=int, help="steps of each trial instead of the budget's")
-    parser.add_argument("--eval-every", type=int, help="steps between evaluations instead of the budget's")
-    parser.add_argument("--eval-episodes", type=int, help="episodes per evaluation instead of the budget's")
-    parser.add_argument("--demos", default="expert", help="demo set (default expert)")
-    parser.add_argument("--demos-dir", help="directory of demo sets")
-    parser.add_argument("--seed", type=int, default=10, help="seed of the sampler, and of every run without "
-                        "--seeds (default 10)")
-    parser.add_argument("--seeds", type=_seeds, default=[], metavar="S1,S2,...",
-                        help="a trial trains each task with each seed and scores the mean")
-    parser.add_argument("--threads", type=int, help="torch threads of a run (default: all cores; 1 with --parallel)")
-    parser.add_argument("--parallel", type=int, default=1, metavar="K",
-                        help="trials at a time, their runs as Ray tasks (default 1: here, one after another)")
-    parser.add_argument("--address", help="Ray cluster address for --parallel (default: a private local Ray)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="a fixed A-SILfD parameter for every trial, repeatable")
-    parser.add_argument("--storage", default="results", help="results root (default: results)")
-    parser.add_argument("--out", help=f"where the best parameters go (default ${TUNED_DIR_ENV} or tuned/, "
-                        "<space>_<task>.yaml)")
-    parser.add_argument("--resume", action="store_true", help="continue the study in --storage")
-
-
-def main(args: argparse.Namespace) -> int:
-    for name in ("trials", "parallel"):
-        if getattr(args, name) < 1:
-            raise HarnessError(f"--{name} must be at least 1, got {getattr(args, name)}")
-    options = TuneOptions(
-        task=args.task, space=args.what, trials=args.trials, budget=args.budget, steps=args.steps,
-        eval_every=args.eval_every, eval_episodes=args.eval_episodes, demos=args.demos, demos_dir=args.demos_dir,
-        seed=args.seed, seeds=args.seeds, threads=args.threads, parallel=args.parallel, address=args.address,
-        fixed=args.set, storage=args.storage, out=args.out, resume=args.resume,
-    )
-    return tune(options)

@@ -14,7 +14,7 @@ import inspect
 import textwrap
 from typing import Any
 
-from harness.config import to_dict
+from harness.trial.config import to_dict
 
 
 def field_docs(cls: type) -> dict[str, str]:
@@ -35,7 +35,7 @@ def field_docs(cls: type) -> dict[str, str]:
 
 def parameter_rows(name: str) -> list[tuple[str, str, str]]:
     """``(parameter, default with per-task defaults, meaning)`` for every field of a method's config."""
-    from harness.registry import get_algo
+    from harness.trial.registry import get_algo
 
     entry = get_algo(name)
     config = entry.cls.Config
@@ -62,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from harness.registry import ALGORITHMS, get_algo
+    from harness.trial.registry import ALGORITHMS, get_algo
 
     if args.name is None:
         width = max(map(len, ALGORITHMS))

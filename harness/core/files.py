@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, BinaryIO
 
-from harness.errors import HarnessError, shown
+from harness.core.errors import HarnessError, shown
 
 TEMPORARY_EXTRA = len("..") + 8 + len(".tmp")
 """what ``atomic_output``'s temporary file adds to a name: ``.{name}.{8 random}.tmp``"""
@@ -106,7 +106,7 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
 
 def remove_stale_temporaries(directory: Path) -> None:
     """Remove the hidden temporary files ``atomic_output`` leaves when its writer is killed
-    mid-write. Call it only while holding the directory's lock (``harness.locks``): then no
+    mid-write. Call it only while holding the directory's lock (``harness.core.locks``): then no
     live writer can own one."""
     for tmp in Path(directory).glob(".*.tmp"):
         if tmp.is_file():

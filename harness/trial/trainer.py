@@ -1,6 +1,6 @@
 """The training loop: environment stepping, evaluation, metrics, checkpoints, resume.
 
-The run directory's files are described in ``harness.rundir``.
+The run directory's files are described in ``harness.core.rundir``.
 
 Checkpoints are taken at episode boundaries (before the next ``reset``), at step 0 and then at
 the first episode end after every ``checkpoint_every`` steps. At a boundary no episode is in
@@ -39,17 +39,12 @@ from tqdm import tqdm
 
 from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
 from algorithms.precision import update_precision
-from harness import validate
-from harness.config import RunConfig, build, config_text, read_yaml
-from harness.demos import ensure_demos
-from harness.device import resolve_device, with_resolved_precision
-from harness.envs import EVALUATION_ENVS, make_env, run_episodes
-from harness.errors import ConfigError, HarnessError
-from harness.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
-from harness.locks import FALLBACK_FILE, DirectoryLock
-from harness.provenance import record_segment
-from harness.registry import get_algo
-from harness.rundir import (
+from harness.core import validate
+from harness.core.errors import ConfigError, HarnessError
+from harness.core.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
+from harness.core.locks import FALLBACK_FILE, DirectoryLock
+from harness.core.provenance import record_segment
+from harness.core.rundir import (
     ACTOR_FILE,
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -59,7 +54,12 @@ from harness.rundir import (
     recorded_run_keys,
     write_status,
 )
-from harness.tasks import TASKS, get_task
+from harness.core.tasks import TASKS, get_task
+from harness.demos import ensure_demos
+from harness.trial.config import RunConfig, build, config_text, read_yaml
+from harness.trial.device import resolve_device, with_resolved_precision
+from harness.trial.envs import EVALUATION_ENVS, make_env, run_episodes
+from harness.trial.registry import get_algo
 
 PROGRESS_EVERY = 500
 """environment steps between ``on_progress`` calls"""
@@ -658,7 +658,7 @@ def tasks_of_actor(state: Any) -> list[str]:
 
 
 def holds_files(run_dir: Path) -> bool:
-    """Whether ``run_dir`` holds anything but its lock file (NFS, ``harness.locks``)."""
+    """Whether ``run_dir`` holds anything but its lock file (NFS, ``harness.core.locks``)."""
     return any(p.name != FALLBACK_FILE for p in run_dir.iterdir())
 
 

@@ -31,9 +31,9 @@ from typing import Any
 import numpy
 
 from algorithms.precision import cpu_flags
-from harness import validate
-from harness.files import atomic_write_bytes
-from harness.rundir import PROVENANCE_FILE
+from harness.core import validate
+from harness.core.files import atomic_write_bytes
+from harness.core.rundir import PROVENANCE_FILE
 
 SOURCE_TREE = Path(__file__).resolve().parents[1]
 KERNEL_FLAGS = ("avx2", "avx512f", "avx512_vnni", "avx512_bf16", "amx_tile", "amx_bf16", "amx_int8")

@@ -17,8 +17,8 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from harness.errors import HarnessError
-from harness.files import remove_stale_temporaries
+from harness.core.errors import HarnessError
+from harness.core.files import remove_stale_temporaries
 
 FALLBACK_FILE = ".lock"
 """the file locked instead where a directory cannot be (NFS)"""

@@ -20,9 +20,9 @@ import torch
 
 from algorithms.base import Algorithm, Demonstrations, Transition
 from algorithms.precision import update_precision
-from harness.envs import EVALUATION_ENVS, make_env
-from harness.registry import get_algo
-from harness.tasks import get_task
+from harness.core.tasks import get_task
+from harness.trial.envs import EVALUATION_ENVS, make_env
+from harness.trial.registry import get_algo
 
 PRETRAIN_FIELDS = ("bc_steps", "pretrain_steps")
 """config fields that count offline steps before online training"""

@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from harness.rundir import METRICS_FILE
+from harness.core.rundir import METRICS_FILE
 from harness.sweep.tracking import (
     TrialTracker,
     first_line,

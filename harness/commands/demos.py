@@ -17,7 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.config import parse_overrides
+from harness.core.errors import HarnessError, did_you_mean
+from harness.core.tasks import TASKS, get_task
 from harness.demos.errors import DemoError, FetchError
 from harness.demos.fetch import fetch_sources
 from harness.demos.generate import generate_demos
@@ -26,8 +27,7 @@ from harness.demos.minari import export_minari
 from harness.demos.naming import FOLDERS, PAPER_QUALITIES, resolve_demos_dir
 from harness.demos.sources import resolve_base_url, select_sources
 from harness.demos.store import ensure_demos, fetch_fix_hint, import_demos, inventory
-from harness.errors import HarnessError, did_you_mean
-from harness.tasks import TASKS, get_task
+from harness.trial.config import parse_overrides
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from harness.errors import HarnessError, suggest
+from harness.core.errors import HarnessError, suggest
 
 PAPER_STEPS = 500_000
 """online environment steps of every run in the paper's Table 1"""

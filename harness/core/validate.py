@@ -11,7 +11,7 @@ import pickle
 from pathlib import Path
 from typing import Any
 
-from harness.errors import HarnessError, reason, shown
+from harness.core.errors import HarnessError, reason, shown
 
 
 class CorruptFile(HarnessError):

@@ -27,13 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from harness import validate
-from harness.config import MAX_THREADS, SEED_MAX, RunConfig
-from harness.envs import make_env, run_episode
-from harness.errors import HarnessError, reason
-from harness.files import atomic_write_bytes, check_creatable
-from harness.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, read_status
-from harness.tasks import TASKS, TaskSpec, get_task
+from harness.core import validate
+from harness.core.errors import HarnessError, reason
+from harness.core.files import atomic_write_bytes, check_creatable
+from harness.core.rundir import ACTOR_FILE, CHECKPOINT_FILE, CONFIG_FILE, read_status
+from harness.core.tasks import TASKS, TaskSpec, get_task
+from harness.trial.config import MAX_THREADS, SEED_MAX, RunConfig
+from harness.trial.envs import make_env, run_episode
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 MAX_EPISODES = 100_000
@@ -69,8 +69,8 @@ class Policy:
 def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
     """The policy of ``run_dir``: ``actor.pt`` of a finished run, else (or with ``checkpoint``)
     the latest ``checkpoint.pt``."""
-    from harness.registry import get_algo
-    from harness.trainer import read_run_config
+    from harness.trial.registry import get_algo
+    from harness.trial.trainer import read_run_config
 
     run_dir = Path(run_dir)
     run, params = read_run_config(run_dir)

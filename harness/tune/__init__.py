@@ -1,0 +1,1 @@
+"""Optuna studies of A-SILfD's parameters (``study``) and the ``tuned:`` files they write (``tuned``)."""
