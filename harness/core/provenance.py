@@ -35,7 +35,7 @@ from harness.core import validate
 from harness.core.files import atomic_write_bytes
 from harness.core.rundir import PROVENANCE_FILE
 
-SOURCE_TREE = Path(__file__).resolve().parents[1]
+SOURCE_TREE = Path(__file__).resolve().parents[2]
 KERNEL_FLAGS = ("avx2", "avx512f", "avx512_vnni", "avx512_bf16", "amx_tile", "amx_bf16", "amx_int8")
 """CPU flags that select torch's (oneDNN's, MKL's) matrix kernels"""
 
