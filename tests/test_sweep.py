@@ -19,6 +19,9 @@ from harness.core.rundir import demos_tag, safe_id
 from harness.sweep import grid
 from harness.sweep.errors import SweepError
 from harness.sweep.grid import expand, load_sweep, parse_only, select
+from tests.sweep_failures import FAILED_ONCE_MARKER, FAILURES_ENV
+
+REPO = Path(__file__).resolve().parents[1]
 
 TINY = {"hidden": [16, 16], "num_critics": 2, "batch_size": 32, "start_steps": 100}
 BUDGET = {"steps": 600, "eval_every": 200, "eval_episodes": 1, "checkpoint_every": 300}
@@ -104,13 +107,18 @@ def test_shipped_sweeps_load():
 
 # ---------------------------------------------------------------------- real sweeps on Ray
 @pytest.fixture(scope="module")
-def ray_session():
-    """One local Ray for the module: it takes seconds to start."""
+def ray_session(tmp_path_factory):
+    """One local Ray for the module: it takes seconds to start. Its workers install the failures of
+    ``tests/sweep_failures.py``; the fixture yields the file that lists them (absent: none)."""
     import ray
 
+    failures = tmp_path_factory.mktemp("failures") / "failures.json"
+    env = {"PYTHONPATH": os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH")) if p),
+           FAILURES_ENV: str(failures)}
     ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024**2,
-             logging_level="WARNING", log_to_driver=False)
-    yield
+             logging_level="WARNING", log_to_driver=False,
+             runtime_env={"env_vars": env, "worker_process_setup_hook": "tests.sweep_failures.install"})
+    yield failures
     ray.shutdown()
 
 
@@ -155,9 +163,12 @@ def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_
 
     crash_once = "asilfd_Hopper-v5_expert_ratio=0.25_s2"
     always = "asilfd_Hopper-v5_expert_ratio=0.5_s1"
-    options = SweepOptions(storage=str(tmp_path / "results"), demos_dir=str(demos_dir), max_failures=1,
-                           test_failures={"test_fail_once": [crash_once], "test_fail_always": [always]})
-    outcome = run_sweep(str(write_sweep(tmp_path / "tiny.yaml")), options)
+    options = SweepOptions(storage=str(tmp_path / "results"), demos_dir=str(demos_dir), max_failures=1)
+    ray_session.write_text(json.dumps({"once": [crash_once], "always": [always]}))
+    try:
+        outcome = run_sweep(str(write_sweep(tmp_path / "tiny.yaml")), options)
+    finally:
+        ray_session.unlink()
     sweep_dir = tmp_path / "results" / "tiny"
     assert set(outcome.failed) == {always} and "injected failure" in outcome.failed[always]
     assert len(outcome.finished) == 3 and not outcome.unfinished and outcome.exit_code == 1
@@ -191,7 +202,7 @@ def test_sweep_tracks_every_trial_retries_a_crash_and_reports_a_failing_one(ray_
     # scratch: its first row (≈200) is still the one MLflow got before the crash, wall time and
     # all; the second (≈400) was logged, then replayed after the retry with the same return.
     run_dir = sweep_dir / "trials" / crash_once
-    assert (run_dir / ".test_failed_once").exists()
+    assert (run_dir / FAILED_ONCE_MARKER).exists()
     rows = _csv_rows(run_dir)
     run_id = runs[crash_once].info.run_id
     logged = {key: {m.step: m.value for m in client.get_metric_history(run_id, key)}

@@ -85,8 +85,6 @@ class SweepOptions:
     tracking: bool = True
     refresh: float = 10.0
     """seconds between progress tables"""
-    test_failures: dict[str, list[str]] = field(default_factory=dict)
-    """test-only: ``{"test_fail_once": [trial ids], "test_fail_always": [...]}`` (worker.py)"""
 
 
 @dataclass
@@ -453,8 +451,7 @@ def _fit(sweep: Any, sweep_dir: Path, state: dict[str, Any], pending: list[Trial
         print(f"  warning: a trial needs {sweep.resources.gpu:g} GPU (resources.gpu) but the Ray cluster has "
               f"{gpus:g} now; trials stay pending until a node with a GPU joins", file=sys.stderr)
     settings = {"sweep": sweep.name, "sweep_dir": str(sweep_dir), "budget": state["budget"],
-                "reduced": state["reduced"], "git_commit": state.get("git_commit"), "tracking": tracking,
-                **{k: list(v) for k, v in options.test_failures.items()}}
+                "reduced": state["reduced"], "git_commit": state.get("git_commit"), "tracking": tracking}
     title = f"sweep {sweep.name} · budget {state['budget']}{' (REDUCED)' if state['reduced'] else ''}"
     view = ProgressView(
         title,

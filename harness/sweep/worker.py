@@ -38,10 +38,6 @@ TUNE_CHECKPOINT_FILE = "run_checkpoint.json"
 PROGRESS_KEYS = ("step", "episodes", "eval/return_mean", "eval/return_std", "charts/sps")
 
 
-class InjectedFailure(RuntimeError):
-    """Raised by the test-only failure hook."""
-
-
 def tune_trial_id(trial: Any) -> str:
     """Our trial id of a Ray Tune trial (its name, folder and progress line)."""
     return trial.config["trial"]["trial_id"]
@@ -85,7 +81,6 @@ def run_trial(config: dict[str, Any], demo_sets: dict[str, Demonstrations] | Non
         if tracker is not None:
             tracker.log_row(row)
         tune.report({**row, "trial_id": trial.trial_id})
-        _test_failure_hook(settings, trial.trial_id, run_dir, trainer.evaluations)
 
     def on_checkpoint(path: Path, step: int) -> None:
         with tempfile.TemporaryDirectory() as d:
@@ -128,23 +123,3 @@ def run_trial(config: dict[str, Any], demo_sets: dict[str, Demonstrations] | Non
         end_watch()
     if tracker is not None:
         tracker.finish()
-
-
-# ---------------------------------------------------------------------- test-only hook
-TEST_FAIL_ONCE = "test_fail_once"
-TEST_FAIL_ALWAYS = "test_fail_always"
-FAILED_ONCE_MARKER = ".test_failed_once"
-
-
-def _test_failure_hook(settings: dict[str, Any], trial_id: str, run_dir: Path, evaluations: int) -> None:
-    """For tests/test_sweep.py only (settings come from ``SweepOptions.test_failures``, never
-    from a sweep file or the command line): a trial listed under ``test_fail_once`` crashes at
-    its second evaluation on its first attempt only; one under ``test_fail_always`` crashes at
-    its first evaluation on every attempt."""
-    if trial_id in settings.get(TEST_FAIL_ALWAYS, ()) and evaluations >= 1:
-        raise InjectedFailure(f"injected failure of {trial_id} (test_fail_always)")
-    if trial_id in settings.get(TEST_FAIL_ONCE, ()) and evaluations >= 2:
-        marker = run_dir / FAILED_ONCE_MARKER
-        if not marker.exists():
-            marker.touch()
-            raise InjectedFailure(f"injected failure of {trial_id} (test_fail_once)")
