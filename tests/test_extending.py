@@ -18,7 +18,7 @@ from harness.trial.registry import ALGORITHMS, PLUGINS_ENV
 
 REPO = Path(__file__).resolve().parents[1]
 
-# The whole method: docs/extending.md shows these lines.
+# The whole method, as docs/extending.md describes one: a class and a registry entry.
 TOY_METHOD = '''
 """Toy BC: a linear policy fitted to the demonstrations by least squares, then frozen."""
 
