@@ -60,17 +60,19 @@ class OffPolicyAlgorithm(Algorithm):
         unless a method transforms them (TD3+BC normalises, DAC appends its absorbing flag)."""
         return obs
 
+    def policy_tensor(self, obs: np.ndarray) -> torch.Tensor:
+        """Raw observations as the actor takes them: ``policy_input``, float32, on the device."""
+        return torch.as_tensor(self.policy_input(obs), dtype=torch.float32, device=self.device)
+
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         if explore and self.env_steps < self.cfg.start_steps:
             return self.rng.uniform(-self.act_limit, self.act_limit, self.act_dim).astype(np.float32)
         with torch.no_grad():
-            obs_t = torch.as_tensor(self.policy_input(obs), dtype=torch.float32, device=self.device)
-            return self.policy_action(obs_t, explore).astype(np.float32)
+            return self.policy_action(self.policy_tensor(obs), explore).astype(np.float32)
 
     def evaluation_actions(self, obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            obs_t = torch.as_tensor(self.policy_input(obs), dtype=torch.float32, device=self.device)
-            return self.actor(obs_t, rowwise=True).cpu().numpy().astype(np.float32)
+            return self.actor(self.policy_tensor(obs), rowwise=True).cpu().numpy().astype(np.float32)
 
     @abstractmethod
     def policy_action(self, obs: torch.Tensor, explore: bool) -> np.ndarray:

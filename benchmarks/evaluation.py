@@ -47,27 +47,25 @@ def main() -> None:
     def one_at_a_time() -> int:
         return sum(run_episode(envs[0], policy, seed)[1] for seed in seeds)
 
-    def together() -> int:
+    def together() -> None:
         run_episodes(envs, algo.evaluation_actions, seeds)
-        return 0  # the same episodes: their steps are counted one at a time
 
-    rows = []
+    rows = []  # (repeat, seconds one at a time, seconds together, episode steps)
     for repeat in range(1, args.repeats + 1):
-        timings = {}
-        for name, fn in (("one at a time", one_at_a_time), ("together", together)):
-            start = time.perf_counter()
-            steps = fn()
-            timings[name] = (time.perf_counter() - start, steps)
-        rows.append((repeat, timings))
+        start = time.perf_counter()
+        steps = one_at_a_time()  # the same episodes either way: their steps are counted here
+        alone = time.perf_counter() - start
+        start = time.perf_counter()
+        together()
+        rows.append((repeat, alone, time.perf_counter() - start, steps))
     print(f"CPU: {cpu_model()}; torch {torch.__version__}, {args.threads} thread(s); {args.task}, {args.config}, "
           f"{args.episodes} episodes per evaluation\n")
     print("| repeat | one at a time s | ms per episode step | together s | ms per episode step | ratio |")
     print("|---|---|---|---|---|---|")
-    for repeat, t in rows:
-        (alone, steps_alone), (joint, _) = t["one at a time"], t["together"]
-        print(f"| {repeat} | {alone:.2f} | {1000 * alone / steps_alone:.3f} | {joint:.2f} | "
-              f"{1000 * joint / steps_alone:.3f} | {alone / joint:.2f} |")
-    ratio = statistics.median(t["one at a time"][0] / t["together"][0] for _, t in rows)
+    for repeat, alone, joint, steps in rows:
+        print(f"| {repeat} | {alone:.2f} | {1000 * alone / steps:.3f} | {joint:.2f} | "
+              f"{1000 * joint / steps:.3f} | {alone / joint:.2f} |")
+    ratio = statistics.median(alone / joint for _, alone, joint, _ in rows)
     print(f"\nmedian: together is {ratio:.2f}x as fast as one at a time")
 
 

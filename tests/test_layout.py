@@ -75,15 +75,14 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
     """A project module imported inside a function would hide a cycle or a start-up cost; only
     the command modules defer the modules that pull in Ray or torch, and say so."""
     deferred_ok = {  # importer → project modules it may import inside functions
-        "harness.commands.run": {"harness.trial.trainer", "harness.trial.registry",  # torch
+        "harness.commands.run": {"harness.trial.trainer",  # torch
                                  "harness.trial.tracking",  # mlflow
                                  "harness.trial.device"},  # torch, for --dry-run's precision
-        "harness.commands.algos": {"harness.trial.registry"},  # torch
-        "harness.commands.eval": {"harness.trial.registry", "harness.trial.trainer"},  # torch
+        "harness.commands.eval": {"harness.trial.trainer"},  # torch
         "harness.commands.sweep": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
         "harness.commands.report": {"reports", "reports.stats", "reports.load", "reports.pdf",  # pandas
                                     "reports.runs"},
-        "harness.tune.study": {"harness.trial.registry", "harness.trial.trainer", "harness.trial.device",  # torch
+        "harness.tune.study": {"harness.trial.trainer", "harness.trial.device",  # torch
                                "harness.sweep.driver"},  # Ray: only with --parallel
     }
     modules = project_modules()

@@ -15,6 +15,7 @@ import textwrap
 from typing import Any
 
 from harness.trial.config import to_dict
+from harness.trial.registry import ALGORITHMS, get_algo
 
 
 def field_docs(cls: type) -> dict[str, str]:
@@ -35,8 +36,6 @@ def field_docs(cls: type) -> dict[str, str]:
 
 def parameter_rows(name: str) -> list[tuple[str, str, str]]:
     """``(parameter, default with per-task defaults, meaning)`` for every field of a method's config."""
-    from harness.trial.registry import get_algo
-
     entry = get_algo(name)
     config = entry.cls.Config
     defaults = to_dict(config())
@@ -62,8 +61,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from harness.trial.registry import ALGORITHMS, get_algo
-
     if args.name is None:
         width = max(map(len, ALGORITHMS))
         for name, entry in ALGORITHMS.items():

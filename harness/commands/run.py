@@ -15,6 +15,7 @@ from harness.core.files import check_creatable
 from harness.core.rundir import METRICS_FILE, run_id
 from harness.core.tasks import get_task
 from harness.trial.config import RunConfig, build, config_text, parse_overrides, read_config_file
+from harness.trial.registry import get_algo
 from harness.tune.tuned import resolve_tuned
 
 
@@ -60,7 +61,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from harness.trial.registry import get_algo  # torch: not for the commands that never train (report)
     from harness.trial.trainer import Interrupted, Trainer, read_run_config
 
     if args.resume is not None:

@@ -1,11 +1,11 @@
-"""``harness sweep NAME --estimate``: the wall time of a grid on this machine, before launching it.
+"""``harness sweep NAME --estimate``: the wall time of a grid on the local machine, before launching it.
 
 Each distinct configuration of the grid (algorithm × task × variant: what sets a trial's speed;
-seeds and demo sets do not) is probed once on this machine (``harness.trial.probe``: a few hundred
+seeds and demo sets do not) is probed once on the local machine (``harness.trial.probe``: a few hundred
 online, pre-training and evaluation steps at the trial's threads, precision and device). A trial's
 time is then its budget at those rates, evaluations taken at full episode length, so the estimate
 errs long for tasks whose episodes end early. The grid's wall time packs the trials, longest first,
-onto the free slots of N machines like this one (``cpu_count // resources.cpu`` slots each).
+onto the free slots of N machines like the local one (``cpu_count // resources.cpu`` slots each).
 
 Probes run one at a time, each named as it starts; trials side by side slow each other somewhat
 (BENCHMARKS.md), which the estimate does not include. The configurations are counted without

@@ -237,7 +237,7 @@ class Trainer:
         task = get_task(run.task)
         entry = get_algo(run.algo)
         params = entry.make_config(task, overrides)
-        resolve_device(run.device)  # a device this machine lacks fails before any demo is fetched
+        resolve_device(run.device)  # a device the host lacks fails before any demo is fetched
         # Bad demonstrations fail here, before anything is written.
         if demos is None and entry.cls.uses_demos:
             demos = load_run_demos(run)

@@ -64,6 +64,7 @@ from harness.core.rundir import CONFIG_FILE
 from harness.core.tasks import get_task
 from harness.sweep.budgets import builtin_budget, scale_params
 from harness.trial.config import RunConfig, parse_overrides
+from harness.trial.registry import get_algo
 from harness.tune.tuned import TUNED_KEY, get_space, how_to_use, tuned_file
 
 STUDY_DB = "optuna.db"
@@ -144,8 +145,6 @@ class Tuning:
 
     def __init__(self, options: TuneOptions):
         # The registry imports torch: `harness run --set tuned=...` reads tuned files without it.
-        from harness.trial.registry import get_algo
-
         self.space = get_space(options.space)
         self.tasks = [get_task(name.strip()) for name in options.task.split(",")]
         if len({t.env_id for t in self.tasks}) < len(self.tasks):
