@@ -28,6 +28,7 @@ from harness.demos.naming import FOLDERS, PAPER_QUALITIES, resolve_demos_dir
 from harness.demos.sources import resolve_base_url, select_sources
 from harness.demos.store import ensure_demos, fetch_fix_hint, import_demos, inventory
 from harness.trial.config import parse_overrides
+from harness.trial.snapshots import SnapshotRun
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -224,7 +225,7 @@ def main_show(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- generate, export
 def main_generate(args: argparse.Namespace) -> int:
     result = generate_demos(
-        get_task(args.task), algo=args.algo, steps=args.steps, seed=args.seed, episodes=args.episodes,
+        get_task(args.task), SnapshotRun, algo=args.algo, steps=args.steps, seed=args.seed, episodes=args.episodes,
         eval_every=args.eval_every, eval_episodes=args.eval_episodes, overrides=parse_overrides(args.set),
         work_dir=args.out, demos_dir=_demos_dir(args), names=(args.expert_name, args.imperfect_name),
         replace=args.replace, threads=args.threads, progress=not args.no_progress,

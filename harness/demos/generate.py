@@ -2,9 +2,10 @@
 
 Stages:
 
-1. train: one ``Trainer`` run (default TD3, no demonstrations) in ``<work dir>/run/``; at every
-   evaluation the actor's weights are copied to ``<work dir>/snapshots/actor_step<N>.pt`` (the
-   trainer itself keeps only its latest checkpoint);
+1. train: one training run (default TD3, no demonstrations) in ``<work dir>/run/``; at every
+   evaluation the actor's weights are copied to ``<work dir>/snapshots/actor_step<N>.pt``. The
+   run is a ``Teacher`` the caller starts (``harness.trial.snapshots.SnapshotRun``, a ``Trainer``
+   run), so that the demonstrations side never imports the trainer (which imports it);
 2. choose: the *expert* is the snapshot with the highest evaluation return (the earliest, if
    tied). The *imperfect* one is taken among the snapshots before it: the one whose evaluation
    return is closest to 45% of the expert's, preferring those within 40–50%; if none is that
@@ -23,14 +24,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
-import torch
 
 from algorithms.base import Demonstrations
-from algorithms.networks import Actor
-from harness.core.files import atomic_torch_save, atomic_write_bytes
+from harness.core.files import atomic_write_bytes
 from harness.core.tasks import TaskSpec
 from harness.demos.errors import DemoError
 from harness.demos.naming import FOLDERS, file_glob, resolve_demos_dir, set_dir
@@ -38,7 +37,6 @@ from harness.demos.store import check_set_name, store_file
 from harness.trial.config import RunConfig, build
 from harness.trial.envs import make_env, run_episode
 from harness.trial.registry import get_algo
-from harness.trial.trainer import Trainer
 
 IMPERFECT_TARGET = 0.45
 IMPERFECT_BAND = (0.40, 0.50)
@@ -61,6 +59,25 @@ class GenerateResult:
     files: dict[str, Path] = field(default_factory=dict)
     returns: dict[str, list[float]] = field(default_factory=dict)
     warning: str = ""
+
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""a deterministic policy: one observation → its action"""
+
+
+class Teacher(Protocol):
+    """The training run the demo sets come from, created (its run directory written) and ready to
+    train: ``harness.trial.snapshots.SnapshotRun``."""
+
+    def train(self) -> list[Snapshot]:
+        """Train to the end; a snapshot of the actor at every evaluation, in order."""
+
+    def policy(self, snapshot: Snapshot) -> Policy:
+        """The actor ``snapshot`` holds."""
+
+
+StartTeacher = Callable[[RunConfig, dict[str, Any], Path, Path, bool], Teacher]
+"""(run, parameter overrides, run directory, snapshot directory, progress bar) → the ``Teacher``"""
 
 
 def choose_snapshots(snapshots: list[Snapshot]) -> tuple[Snapshot, Snapshot, str]:
@@ -89,16 +106,11 @@ MAX_EPISODES = 1000
 """the most trajectories one generated set may hold (the paper's sets: 4)"""
 
 
-def rollout(actor: Any, task: TaskSpec, episodes: int, seed: int, source: str) -> Demonstrations:
-    """``episodes`` deterministic episodes of ``actor`` (an ``algorithms.networks.Actor``)."""
+def rollout(policy: Policy, task: TaskSpec, episodes: int, seed: int, source: str) -> Demonstrations:
+    """``episodes`` episodes of the deterministic ``policy``."""
     env = make_env(task)
     parts: dict[str, list] = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminals", "index")}
     returns, lengths = [], []
-
-    def policy(obs: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-
     try:
         for k in range(episodes):
             def record(obs, action, reward, next_obs, terminated, k=k) -> None:
@@ -127,6 +139,7 @@ def rollout(actor: Any, task: TaskSpec, episodes: int, seed: int, source: str) -
 
 def generate_demos(
     task: TaskSpec,
+    start_teacher: StartTeacher,
     algo: str = "td3",
     steps: int = 300_000,
     seed: int = 0,
@@ -142,8 +155,8 @@ def generate_demos(
     progress: bool = True,
     log: Callable[[str], None] | None = None,
 ) -> GenerateResult:
-    """Train ``algo`` on ``task``, choose two snapshots and store their rollouts as demo sets
-    ``names`` (expert, imperfect)."""
+    """Train ``algo`` on ``task`` (a ``Teacher`` from ``start_teacher``), choose two snapshots and
+    store their rollouts as demo sets ``names`` (expert, imperfect)."""
     log = log or (lambda message: print(message, file=sys.stderr))
     demos_dir = resolve_demos_dir(demos_dir)
     if not 1 <= episodes <= MAX_EPISODES:  # fail now, not after hours of training
@@ -163,32 +176,16 @@ def generate_demos(
                             "eval_every": eval_every, "eval_episodes": eval_episodes, "threads": threads},
                 where="generate options")
     get_algo(algo)  # a plain registry lookup: any registered method can be the teacher
-    trainer = Trainer.create(run, overrides or {}, work_dir / "run", progress=progress)
-    hidden = getattr(trainer.params, "hidden", None)
-    if hidden is None:
-        raise DemoError(f"algorithm {algo!r} has no 'hidden' setting: its actor cannot be rebuilt for rollouts")
-    snapshot_dir = work_dir / "snapshots"
-    snapshot_dir.mkdir(parents=True, exist_ok=True)
-    snapshots: list[Snapshot] = []
-
-    def keep_snapshot(row: dict[str, Any]) -> None:
-        path = snapshot_dir / f"actor_step{int(row['step']):08d}.pt"
-        atomic_torch_save({k: v.detach().cpu().clone() for k, v in trainer.algo.actor_state_dict().items()}, path)
-        snapshots.append(Snapshot(int(row["step"]), float(row["eval/return_mean"]), path))
-
-    trainer.on_evaluation = keep_snapshot
+    teacher = start_teacher(run, overrides or {}, work_dir / "run", work_dir / "snapshots", progress)
     log(f"generate: training {algo} on {task.env_id} for {steps} steps in {work_dir}")
-    trainer.train()
-    act_limit = float(trainer.env.action_space.high[0])
+    snapshots = teacher.train()
 
     expert, imperfect, warning = choose_snapshots(snapshots)
     if warning:
         log(f"generate: warning: {warning}")
     result = GenerateResult(work_dir, snapshots, expert, imperfect, warning=warning)
     for name, quality, snap in ((names[0], "expert", expert), (names[1], "imperfect", imperfect)):
-        actor = Actor(task.obs_dim, task.act_dim, hidden, act_limit)
-        actor.load_state_dict(torch.load(snap.path, weights_only=True))
-        demos = rollout(actor, task, episodes, seed, source=f"{algo} step {snap.step}")
+        demos = rollout(teacher.policy(snap), task, episodes, seed, source=f"{algo} step {snap.step}")
         metadata = {
             "quality": quality, "origin": "generated", "algo": algo, "task": task.env_id, "seed": seed,
             "train_steps": steps, "snapshot_step": snap.step, "snapshot_eval_return": snap.eval_return,
