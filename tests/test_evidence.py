@@ -12,9 +12,17 @@ import scipy.stats
 import yaml
 from scipy.stats import mannwhitneyu
 
+from harness.core.errors import HarnessError
 from reports import evidence
 from reports.load import load_sweep
 from reports.pdf import REPORT_PDF, build_report
+from reports.studies import authors, find, tables
+from reports.studies.data import Evidence
+from reports.studies.study import STUDY_FILE
+
+EVIDENCE = Path(evidence.__file__).resolve().parents[1] / "evidence"
+REFERENCE, AUTHORS_RUNS = "reference", "authors_runs"
+"""the committed folders of runs of the authors' code"""
 
 
 def write_run(root: Path, name: str, seed: int, returns: list[float], precision: str = "fp32",
@@ -32,27 +40,42 @@ def write_run(root: Path, name: str, seed: int, returns: list[float], precision:
     (run_dir / "status.json").write_text(json.dumps(status))
 
 
-COMMITTED_REFERENCE = Path(evidence.__file__).resolve().parents[1] / "evidence" / evidence.REFERENCE
+COMMITTED_REFERENCE = EVIDENCE / REFERENCE
 FIRST_REFERENCE = "authors_code_hopper_v5_expert.csv"
 """the first five reference runs (s10a hand-noted; the window means of its README)"""
 
 
 def copy_reference(root: Path, names: tuple[str, ...] = (FIRST_REFERENCE,)) -> None:
     """Committed reference runs of the authors' code, into a fabricated evidence folder."""
-    (root / evidence.REFERENCE).mkdir()
+    (root / REFERENCE).mkdir(exist_ok=True)
     for name in names:
-        (root / evidence.REFERENCE / name).write_bytes((COMMITTED_REFERENCE / name).read_bytes())
+        (root / REFERENCE / name).write_bytes((COMMITTED_REFERENCE / name).read_bytes())
+
+
+@pytest.fixture(autouse=True)
+def studies(tmp_path):
+    """The committed study declarations, so that a fabricated evidence folder renders as the committed one."""
+    for declaration in EVIDENCE.rglob(STUDY_FILE):
+        target = tmp_path / declaration.relative_to(EVIDENCE)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(declaration.read_bytes())
+
+
+def load_reference(root: Path) -> pd.DataFrame:
+    """The runs of the authors' code that the authors-code study of ``root`` reads."""
+    (study,) = [s for s in find(root) if s.kind == "authors_code"]
+    return authors.theirs(study, Evidence(root))
 
 
 def test_window_means_average_each_runs_points_inside_the_window():
     frame = pd.DataFrame({"run": ["a"] * 4 + ["b"] * 2, "step": [9000, 10000, 15000, 20001, 12000, 19000],
                           "return": [1.0, 2.0, 4.0, 100.0, 10.0, 20.0]})
-    assert evidence.window_means(frame, 10_000, 20_000).to_dict() == {"a": 3.0, "b": 15.0}
+    assert tables.window_means(frame, 10_000, 20_000).to_dict() == {"a": 3.0, "b": 15.0}
 
 
 def test_compare_gives_means_mann_whitney_and_probability_of_improvement():
     a, b = np.array([5.0, 6.0, 7.0, 8.0]), np.array([1.0, 2.0, 6.0])
-    c = evidence.compare(a, b)
+    c = tables.compare(a, b)
     assert c["mean_a"] == 6.5 and c["mean_b"] == 3.0 and c["diff"] == 3.5
     assert c["diff_lo"] < 3.5 < c["diff_hi"]
     assert c["p_mannwhitney"] == pytest.approx(mannwhitneyu(a, b).pvalue)
@@ -62,7 +85,7 @@ def test_compare_gives_means_mann_whitney_and_probability_of_improvement():
 
 def test_curve_bins_evaluations_onto_the_grid_and_averages_across_runs():
     frame = pd.DataFrame({"run": ["a", "a", "b"], "step": [2037, 3999, 2500], "return": [10.0, 30.0, 40.0]})
-    c = evidence.curve(frame)
+    c = tables.curve(frame)
     assert c["x"].tolist() == [2000] and c["runs"].tolist() == [2]
     assert c["mean"].iloc[0] == 30.0  # a: mean(10, 30) = 20; b: 40
     # A 95% t-interval over the two runs (1 degree of freedom), not the bootstrap's [20, 40]
@@ -243,29 +266,29 @@ def test_the_committed_report_is_linked_and_called_out_of_date_when_a_trial_fini
 
 def test_runs_of_the_authors_code_made_here_join_the_reference(tmp_path):
     copy_reference(tmp_path)
-    (tmp_path / evidence.AUTHORS_RUNS).mkdir()
+    (tmp_path / AUTHORS_RUNS).mkdir(exist_ok=True)
     rows = "".join(f"s40a,40,{step},{ret}\n" for step, ret in ((0, 20.0), (12000, 100.0), (18000, 300.0)))
-    (tmp_path / evidence.AUTHORS_RUNS / "s40a.csv").write_text("run,seed,step,eval_return\n" + rows)
-    reference = evidence.load_reference(tmp_path)
+    (tmp_path / AUTHORS_RUNS / "s40a.csv").write_text("run,seed,step,eval_return\n" + rows)
+    reference = load_reference(tmp_path)
     assert reference["run"].nunique() == 6 and set(reference.loc[reference["run"] == "s40a", "origin"]) == {
-        f"{evidence.AUTHORS_RUNS}/s40a.csv"}
+        f"{AUTHORS_RUNS}/s40a.csv"}
     write_run(tmp_path / "check", "h_fp32_10", 10, [300.0] * 15)
     text = evidence.render(tmp_path)
     assert "and 1 made with `evidence/authors_runs/run.py` (s40a: `evidence/authors_runs/`" in text
     assert "authors 880 / 586 / 427 / 249 / 585 / 200 (mean 488)" in text  # s40a: mean(100, 300)
-    (tmp_path / evidence.AUTHORS_RUNS / "again.csv").write_text("run,seed,step,eval_return\n" + rows)
+    (tmp_path / AUTHORS_RUNS / "again.csv").write_text("run,seed,step,eval_return\n" + rows)
     with pytest.raises(ValueError, match="name the same run"):
-        evidence.load_reference(tmp_path)
+        load_reference(tmp_path)
 
 
 def test_every_reference_file_is_pooled_and_the_hand_noted_run_is_also_left_out(tmp_path):
     names = tuple(sorted(p.name for p in COMMITTED_REFERENCE.glob("*.csv")))
     assert len(names) >= 2
     copy_reference(tmp_path, names)
-    reference = evidence.load_reference(tmp_path)
+    reference = load_reference(tmp_path)
     committed = pd.concat([pd.read_csv(COMMITTED_REFERENCE / n) for n in names])
     assert set(reference["run"]) == set(committed["run"])
-    assert set(evidence.fully_logged(reference)["run"]) == set(committed["run"]) - {"s10a"}  # 5 points by hand
+    assert set(authors.fully_logged(reference)["run"]) == set(committed["run"]) - {"s10a"}  # 5 points by hand
     write_run(tmp_path / "check", "h_fp32_10", 10, [300.0] * 15)
     write_run(tmp_path / "check", "h_fp32_20", 20, [500.0] * 15)
     text = evidence.render(tmp_path)
@@ -329,3 +352,60 @@ def test_the_trajectory_bug_is_compared_seed_by_seed_after_the_first_admission(t
     assert "Mean paired difference (bug − default) over 2 seeds: 83 [83, 83]" in text
     assert ("In 2 of our 2 runs above B_e first admits an episode before the end (seeds 10, 20: at the "
             "evaluations of steps 22,037, 22,037)") in text
+
+
+def test_results_md_regenerates_byte_for_byte_from_the_committed_evidence(monkeypatch):
+    monkeypatch.chdir(EVIDENCE.parent)  # as the README runs it: paths in RESULTS.md are relative to the checkout
+    assert evidence.render(Path("evidence")) == Path("RESULTS.md").read_text()
+
+
+def test_a_new_study_is_a_folder_with_its_runs_and_a_declaration(tmp_path):
+    copy_reference(tmp_path)
+    for seed in (10, 20):
+        write_run(tmp_path / "check", f"d{seed}", seed, [300.0] * 15)
+        write_run(tmp_path / "utd_two", f"u{seed}", seed, [300.0] * 15 if seed == 10 else [300.0] * 12 + [420.0] * 3)
+    (tmp_path / "utd_two" / STUDY_FILE).write_text(yaml.safe_dump({
+        "kind": "switch", "title": "Two updates per step, seed by seed", "question": "Does utd 2 learn faster?",
+        "order": 13, "level": 3, "name": "utd 2", "against": {"from": "check"},
+        "windows": [[10000, 20000], [20000, 31100]], "windows_fixed": "after",
+        "text": "The same command with `--set utd=2`:"}))
+    text = evidence.render(tmp_path)
+    block = text.split("### Two updates per step, seed by seed\n\nThe same command with `--set utd=2`:\n\n")[1]
+    assert block.index("| 10 | never | 300 | 300 | 0 |") < block.index("## bf16 against fp32")  # at its order
+    assert "| 20 | 26,037 | 300 | 360 | 60 |" in block  # 20k–31.1k: 3 of its 6 evaluations at +120
+    listed = evidence.listing(tmp_path)
+    assert "utd_two/ (switch: " in listed and "  question: Does utd 2 learn faster?" in listed
+    assert "  windows: 10000–20000, 20000–31100, fixed after the data was seen" in listed
+
+
+@pytest.mark.parametrize(("change", "named"), [
+    ({"kind": "bogus"}, "kind: expected one of"),
+    ({"colour": "red"}, "colour: not a key of a switch study"),
+    ({"windows_fixed": None}, "windows_fixed: say whether the windows were fixed 'before' or 'after'"),
+    ({"windows": [[20000, 10000]]}, "windows: expected a list of [first step, last step] pairs"),
+    ({"runs": [{"from": "/etc"}]}, "runs[0]: 'from' must be a folder under the evidence root"),
+    ({"runs": [{"from": "../outside"}]}, "runs[0]: 'from' must be a folder under the evidence root"),
+    ({"against": {"from": "check", "where": {"colour": "red"}}}, "where: no column 'colour'"),
+    ({"text": "{nothing}"}, "text: its {...} names ['admissions'] only"),
+    ({"title": 3}, "title: expected text"),
+])
+def test_a_bad_declaration_is_refused_naming_its_file_and_key_and_nothing_is_written(tmp_path, change, named):
+    copy_reference(tmp_path)
+    write_run(tmp_path / "check", "d10", 10, [300.0] * 15)
+    declaration = tmp_path / "truncation_terminal" / STUDY_FILE
+    data = {**yaml.safe_load(declaration.read_text()), **change}
+    declaration.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}))
+    out = tmp_path / "RESULTS.md"
+    out.write_text("kept")
+    assert evidence.main([str(tmp_path), "--out", str(out)]) == 2
+    assert out.read_text() == "kept"
+    with pytest.raises(HarnessError) as e:
+        evidence.render(tmp_path)
+    assert str(e.value).startswith(f"{declaration}: ") and named in str(e.value)
+
+
+def test_a_declaration_that_is_not_yaml_is_refused(tmp_path):
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / STUDY_FILE).write_text("kind: [unclosed")
+    with pytest.raises(HarnessError, match=r"broken/study.yaml: not readable YAML"):
+        evidence.render(tmp_path)

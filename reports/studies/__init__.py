@@ -1,0 +1,50 @@
+"""Evidence studies: each folder of ``evidence/`` that RESULTS.md shows, declared as data.
+
+A study is a folder of runs plus its ``study.yaml`` (``reports.studies.study``): its question, its
+runs, the comparison it makes (its *kind*), its windows and whether they were fixed before or after
+the data. ``reports.evidence`` renders every study it finds in their declared order. A kind is a
+way of comparing runs, written once here; a study is one use of it, written as data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from reports.studies import authors, methods, precision, sweeps, switch
+from reports.studies.data import Evidence
+from reports.studies.study import Study, find_studies
+
+
+@dataclass(frozen=True)
+class Kind:
+    render: Callable[[Study, Evidence], list[str] | None]
+    """the section's lines below its heading; None when there is nothing to show yet"""
+    options: frozenset[str]
+    """the ``study.yaml`` keys it reads beyond the common ones"""
+    summary: Callable[[Study, Evidence], list[str]] | None = None
+    """its lines of RESULTS.md's summary, if it has any"""
+    describes: str = ""
+    reads_runs: bool = True
+    """whether it reads the study's ``runs`` (else only the sources its options name)"""
+
+
+KINDS: dict[str, Kind] = {
+    "authors_code": Kind(authors.render, authors.OPTIONS, authors.summary,
+                         "ours against runs of the paper authors' code, per window", reads_runs=False),
+    "switch": Kind(switch.render, switch.OPTIONS, None, "one switch against the same seed without it"),
+    "precision": Kind(precision.render, precision.OPTIONS, None, "bf16 against fp32, per task"),
+    "methods": Kind(methods.render, methods.OPTIONS, methods.summary, "every method beside A-SILfD on one task"),
+    "sweep": Kind(sweeps.render_sweep, sweeps.SWEEP_OPTIONS, sweeps.summary_sweep,
+                  "a sweep's methods per task: checkpoints, Table 1's surpass steps, the ranking's orderings"),
+    "reruns": Kind(sweeps.render_reruns, sweeps.RERUNS_OPTIONS, None,
+                   "a sweep's trials rerun in another precision, under their trials"),
+    "sweep_windows": Kind(sweeps.render_windows, sweeps.WINDOWS_OPTIONS, sweeps.summary_windows,
+                          "a sweep against another's trials, per window of steps"),
+}
+
+
+def find(root: Path) -> list[Study]:
+    """Every study declared under ``root``, in order."""
+    return find_studies(root, {name: kind.options for name, kind in KINDS.items()})

@@ -1,0 +1,352 @@
+"""Kinds over sweep folders (``sweep.json`` and ``trials/``, as ``harness sweep`` writes them).
+
+- ``sweep``: per task, each method's normalised return at checkpoints (mean with its 95%
+  t-interval and every seed's value), the steps after which its seed-mean curve, and each seed's
+  own, stays above thresholds (Table 1's smoothing and rule), the IQM / mean curves, and for each
+  of a ranking's orderings P(A > B) on the runs' average normalised return with its interval and a
+  verdict. Options: ``name``, ``tasks``, ``ranking`` (best first), ``thresholds``,
+  ``checkpoints``, ``curve_every``.
+- ``reruns``: trials of another sweep (``of``) rerun from their own ``config.yaml`` in another
+  precision (run directories), each under its trial: return after pre-training, largest mean Q,
+  final and average normalised return.
+- ``sweep_windows``: a sweep's trials against ``against`` (a source in another sweep: its
+  ``where`` filters trials, its ``method`` names them) on one ``task``, per window of
+  ``window_size`` steps up to the first sweep's budget. Options: ``name``, ``claim`` (the summary
+  line's subject).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from harness.core.errors import HarnessError
+from harness.core.rundir import CONFIG_FILE
+from harness.core.tasks import TASKS
+from reports import stats
+from reports.load import FINISHED, Q_MEAN, SweepResults, ordered, provenance_counts
+from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
+from reports.runs import load_runs as load_run_dirs
+from reports.stats import smallest_p
+from reports.studies.data import Evidence, select
+from reports.studies.study import Study
+from reports.studies.tables import (
+    ORDERING_P,
+    Ordering,
+    fmt,
+    for_task,
+    mean_cell,
+    orderings_note,
+    runs_text,
+    trial_window_means,
+    window,
+)
+from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
+
+SWEEP_OPTIONS = frozenset({"name", "tasks", "ranking", "thresholds", "checkpoints", "curve_every"})
+RERUNS_OPTIONS = frozenset({"of"})
+WINDOWS_OPTIONS = frozenset({"against", "task", "window_size", "name", "claim"})
+FIXED_TEXT = {"before": "every window was fixed before these runs", "after": "no window was fixed before these runs"}
+DEFAULT_GAMMA = 0.99
+"""the discount of every method here, for a trial whose config does not record one"""
+
+
+def discounted_value(per_episode: float, gamma: float, horizon: int = 1000) -> float:
+    """The value of earning ``per_episode`` evenly over ``horizon`` steps, discounted without end: the
+    scale a critic's Q should keep to (far above it, the critics overestimate)."""
+    return per_episode / horizon / (1 - gamma)
+
+
+def finished(results: SweepResults) -> pd.DataFrame:
+    return results.trials[results.trials["status"] == FINISHED]
+
+
+# ---------------------------------------------------------------------- kind ``sweep``
+def ranking_pairs(study: Study) -> list[tuple[str, str]]:
+    """Each step of the ranking, and its two ends: the best method against the last."""
+    ranking = study.option("ranking", list)
+    return [*zip(ranking[:-1], ranking[1:]), (ranking[0], ranking[-1])]
+
+
+def orderings(study: Study, scores: pd.DataFrame) -> list[Ordering]:
+    return [Ordering(a, b, *(scores.loc[scores["method"] == m, "average"].to_numpy() for m in (a, b)))
+            for a, b in ranking_pairs(study)]
+
+
+def precision_note(results: SweepResults) -> list[str]:
+    """The precision the finished trials' updates ran in, naming the trials that differ from most."""
+    done = finished(results)
+    by_precision = done.groupby("precision")["trial_id"].apply(sorted)
+    if by_precision.empty:
+        return []
+    if len(by_precision) == 1:
+        return [f"Every finished trial's updates ran in {by_precision.index[0]}.", ""]
+    common = max(by_precision.index, key=lambda p: len(by_precision[p]))
+    others = "; ".join(f"{p} in {', '.join(f'`{t}`' for t in ids)}" for p, ids in by_precision.items() if p != common)
+    return [f"Updates in {common} in {len(by_precision[common])} of the {len(done)} finished trials, {others} "
+            "(why: `evidence/README.md`).", ""]
+
+
+def provenance_note(results: SweepResults) -> list[str]:
+    """The code version and CPU each finished trial trained on (its provenance.json), where recorded."""
+    done = finished(results)
+    groups, missing = provenance_counts(done)
+    parts = [f"{n} at `{commit}` on {cpu}" for (commit, cpu), n in groups.items()]
+    if missing:
+        parts.append(f"{'all ' if not parts else ''}{missing} trained before runs recorded their code version and "
+                     "CPU (`provenance.json`; the folder's git history tells when each was committed)")
+    if done.empty:
+        return []
+    return [f"Code version and CPU of the {len(done)} finished trials: " + "; ".join(parts) + ".", ""]
+
+
+def committed_report_block(results: SweepResults, name: str) -> list[str]:
+    """The sweep's report as committed beside its trials (``harness report``'s default place), and
+    whether it was drawn from exactly the trials finished there, so a stale figure says so."""
+    folder = (results.path / REPORT_PDF).with_suffix("")  # where ``harness report SWEEP_DIR`` puts them
+    redraw = f"`harness report {results.path.as_posix()}`"
+    drawn_from = folder / f"{TRIALS_TABLE}.csv"
+    if not drawn_from.exists():
+        return [f"{redraw} draws its figures (none committed yet).", ""]
+    listed = pd.read_csv(drawn_from)
+    drawn = set(listed.loc[listed["status"] == FINISHED, "trial_id"])
+    done = set(finished(results)["trial_id"])
+    where = f"`{folder.as_posix()}.pdf` and its figures and tables in `{folder.as_posix()}/`"
+    if drawn == done:
+        state = f"drawn by {redraw} from all {len(done)} finished trials"
+    else:
+        state = (f"**out of date**: drawn from {len(drawn & done)} of the {len(done)} finished trials"
+                 + (f" and {len(drawn - done)} that are not" if drawn - done else "")
+                 + f"; {redraw} redraws it")
+    return [f"The sweep's report: {where}, {state}.", "",
+            f"![Learning curves of the {name}]({folder.as_posix()}/{CURVES_FIGURE}.png)", ""]
+
+
+def surpass_steps(evals: pd.DataFrame, threshold: float) -> str:
+    curve = seed_mean_curve(evals)
+    return format_steps(surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), threshold))
+
+
+def surpass_cell(evals: pd.DataFrame, trial_ids: pd.Series, threshold: float) -> str:
+    """Table 1's surpass step of the seed mean, then of each seed's own curve."""
+    mean = surpass_steps(evals[evals["trial_id"].isin(trial_ids)], threshold)
+    if len(trial_ids) == 1:
+        return mean
+    per_seed = " / ".join(surpass_steps(evals[evals["trial_id"] == t], threshold) for t in trial_ids)
+    return f"{mean} ({per_seed})"
+
+
+def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
+    """One task of the sweep: checkpoints, thresholds, orderings, curves."""
+    level = "#" * (study.level + 1)
+    mine = for_task(results, task)
+    done = finished(mine)
+    if done.empty:
+        return [f"{level} {task}", "", "No finished trial yet.", ""]
+    checkpoints, thresholds = study.option("checkpoints", list), study.option("thresholds", list)
+    curves = stats.run_curves(mine)
+    methods = ordered(done["method"].unique(), tuple(study.option("ranking", list)))
+    basic = TASKS[task].basic_reward
+    gamma = float(done["params"].iloc[0].get("gamma", DEFAULT_GAMMA))
+    head = " | ".join(f"{c // 1000}k: mean [95% t] (per seed)" for c in checkpoints)
+    lines = [f"{level} {task}", "",
+             f"Normalised return = evaluation return ÷ the basic reward {basic:g}; steps: the step after which the "
+             "seed-mean curve (trailing mean of 5 evaluations) stays above the threshold to the end of the "
+             "run (`reports.table1`, Table 1's rule), then the same rule on each seed's own curve; \"No\" = "
+             "never within the budget.", "",
+             "After pre-training: the return of the policy the offline phase produced (BC for redq_bc, offline "
+             "TD on the demos for redq_lfd), before its first online step; – for a method without one.", "",
+             "Largest mean Q: the critics' mean Q on their training batches, averaged between two evaluations "
+             f"(`{Q_MEAN}`), at its largest over the online phase. For scale, earning the basic reward evenly over "
+             f"1000 steps is worth about {discounted_value(basic, gamma):.0f} discounted (γ = {gamma:g}); critics far "
+             "above that overestimate.", "",
+             f"| method | finished runs (seeds) | after pre-training per run | largest mean Q per run | {head} | "
+             + " | ".join(f"steps to {t}" for t in thresholds) + " |",
+             "|---|---|---|---|" + "---|" * (len(checkpoints) + len(thresholds))]
+    for method in methods:
+        runs = done[done["method"] == method].sort_values("seed")
+        ids, seeds = runs["trial_id"], ", ".join(map(str, runs["seed"]))
+        cells = []
+        for c in checkpoints:
+            values = np.array([curves[t].get(c, np.nan) for t in ids], float)
+            cells.append(mean_cell(values[np.isfinite(values)]))
+        cells += [surpass_cell(mine.evals, ids, t) for t in thresholds]
+        pretrained, peak_q = (" / ".join(fmt(v) for v in runs[c]) for c in ("pretrained_return", "largest_q_mean"))
+        lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
+    tasks = study.option("tasks", list)
+    lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
+              "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "
+              f"\"holds\" when the interval is above 0.5 and a one-sided Mann-Whitney test gives p ≤ {ORDERING_P} "
+              "(with 3 runs a side: only when every run of A beats every run of B), \"reversed\" the same the "
+              "other way, else \"not resolved\".", "",
+              orderings_note(len(ranking_pairs(study)) * len(tasks)), "",
+              "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | p (A > B) | smallest p | verdict |",
+              "|---|---|---|---|---|---|---|---|"]
+    for o in orderings(study, stats.run_scores(mine)):
+        if not o.ran:
+            lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | | | | | | not run yet |")
+            continue
+        p, lo, hi = o.probability
+        lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | {o.scores_a.mean():.3f} | "
+                     f"{o.scores_b.mean():.3f} | {p:.2f} [{lo:.2f}, {hi:.2f}] | {o.p_greater:.2f} | "
+                     f"{smallest_p(len(o.scores_a), len(o.scores_b)):.2f} | {o.verdict} |")
+    every = study.option("curve_every", int)
+    table = stats.curve_table(mine)
+    table = table[table["x"] % every == 0]
+    if not table.empty:
+        lines += ["", "Normalised return across finished runs, IQM / mean [95% CI of the mean], every "
+                  f"{every // 1000}k (steps every run of the method reached):", "",
+                  "| step | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+        for x in sorted(set(table["x"])):
+            cells = []
+            for method in methods:
+                rows = table[(table["method"] == method) & (table["x"] == x)].set_index("statistic")
+                cells.append("" if rows.empty else
+                             f"{rows.loc['IQM', 'estimate']:.2f} / {rows.loc['Mean', 'estimate']:.2f} "
+                             f"[{rows.loc['Mean', 'ci_low']:.2f}, {rows.loc['Mean', 'ci_high']:.2f}]")
+            lines.append(f"| {x // 1000}k | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def render_sweep(study: Study, evidence: Evidence) -> list[str] | None:
+    results = evidence.sweep(study.folder)
+    if results is None:  # the section still says what the sweep is
+        return [study.prose(), "", study.when_empty, ""] if study.when_empty else None
+    lines = [study.prose(), "", *precision_note(results), *provenance_note(results),
+             *committed_report_block(results, study.option("name", str))]
+    for task in study.option("tasks", list):
+        lines += task_block(study, results, task)
+    return lines
+
+
+def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
+    """Per task: each method's surpass step against Table 1's, and the verdicts on the ranking."""
+    results = evidence.sweep(study.folder)
+    if results is None:
+        return []
+    lines = []
+    for task in study.option("tasks", list):
+        mine = for_task(results, task)
+        done = finished(mine)
+        if done.empty:
+            continue
+        budget = int(done["steps"].max())
+        claims = []
+        for method in ordered(done["method"].unique(), tuple(study.option("ranking", list))):
+            ids = done.loc[done["method"] == method, "trial_id"]
+            curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
+            ours_step = surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), TASKS[task].basic_reward)
+            in_paper = task in PAPER_TABLE1.get(method, {})
+            paper_step = PAPER_TABLE1[method][task][1] if in_paper else None
+            paper = ("not in Table 1" if not in_paper else "never" if paper_step is None
+                     else f"at {format_steps(paper_step)}")
+            checkable = paper_step is None or paper_step <= budget
+            per_seed = " / ".join(surpass_steps(mine.evals[mine.evals["trial_id"] == t], TASKS[task].basic_reward)
+                                  for t in ids)
+            ours_text = f"{'never' if ours_step is None else f'from {format_steps(ours_step)}'} (per seed {per_seed})"
+            claims.append(f"{method} ({runs_text(len(ids))}): paper {paper}, ours {ours_text}"
+                          + ("" if checkable or ours_step is not None else " (the paper's step is beyond the budget)"))
+        verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in orderings(study, stats.run_scores(mine)))
+        lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** ({study.option('name', str)}; surpassing the "
+                     f"basic reward {TASKS[task].basic_reward:g}; ours: the seed mean, then each seed's own curve, "
+                     "No = never): " + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
+    return lines
+
+
+# ---------------------------------------------------------------------- kind ``reruns``
+def render_reruns(study: Study, evidence: Evidence) -> list[str] | None:
+    """Trials rerun from their own ``config.yaml`` in another precision (same seed), each beside
+    its trial: what the precision did to the critics and to the return."""
+    sweep = evidence.sweep(study.option("of", str))
+    folder = evidence.root / study.folder
+    run_dirs = sorted(c.parent for c in folder.rglob(CONFIG_FILE)) if folder.is_dir() else []
+    if sweep is None or not run_dirs:
+        return None
+    try:
+        reruns = load_run_dirs(run_dirs)
+    except HarnessError:
+        return None  # committed but no evaluation yet
+    if not (reruns.trials["status"] == FINISHED).any():
+        return None
+    clash = sorted(set(reruns.trials["trial_id"]) & set(sweep.trials["trial_id"]))
+    if clash:
+        raise ValueError(f"{folder}: rerun {clash[0]!r} has its trial's name; name it by its precision")
+    scores = pd.concat([stats.run_scores(sweep), stats.run_scores(reruns)]).set_index("trial_id")
+    trials = pd.concat([sweep.trials, reruns.trials]).set_index("trial_id")
+    lines = [study.prose(folder=folder.as_posix()), "",
+             "| run | precision | after pre-training | largest mean Q | normalised return at the end | average |",
+             "|---|---|---|---|---|---|"]
+    for rerun in finished(reruns).itertuples():
+        same = sweep.trials[(sweep.trials["algo"] == rerun.algo) & (sweep.trials["task"] == rerun.task)
+                            & (sweep.trials["seed"] == rerun.seed) & (sweep.trials["variant"] == rerun.variant)]
+        for trial_id in [*same["trial_id"], rerun.trial_id]:
+            row, score = trials.loc[trial_id], scores.loc[trial_id]
+            lines.append(f"| `{trial_id}` | {row['precision']} | {fmt(row['pretrained_return'])} | "
+                         f"{fmt(row['largest_q_mean'])} | {score['final']:.3f} | {score['average']:.3f} |")
+    return [*lines, ""]
+
+
+# ---------------------------------------------------------------------- kind ``sweep_windows``
+def window_groups(study: Study, evidence: Evidence) -> tuple[int, list[tuple[str, pd.DataFrame]]] | None:
+    """The sweep's budget, and the evaluations of the finished trials on the task: ``against``'s
+    (where its sweep has any) and the sweep's own; None while the sweep has no finished trial."""
+    results, task = evidence.sweep(study.folder), study.option("task", str)
+    if results is None or finished(results).empty:
+        return None
+    own = for_task(results, task)
+    own_done = finished(own)
+    groups = [(study.option("name", str), own.evals[own.evals["trial_id"].isin(own_done["trial_id"])])]
+    against = study.source("against")
+    other = evidence.sweep(against.folder)
+    if other is not None:
+        theirs = for_task(other, task)
+        done = select(finished(theirs), against.where, study)
+        evals = theirs.evals[theirs.evals["trial_id"].isin(done["trial_id"])]
+        groups.insert(0, (against.method or against.folder, evals))
+    return (int(own_done["steps"].min()) if len(own_done) else 0), groups
+
+
+def windows_of(study: Study, horizon: int) -> list[tuple[int, int]]:
+    size = study.option("window_size", int)
+    return [(lo, min(lo + size, horizon)) for lo in range(0, horizon, size)]
+
+
+def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
+    found = window_groups(study, evidence)
+    if found is None:
+        return None
+    horizon, groups = found
+    lines = [study.prose(horizon=f"{horizon // 1000}k"), "",
+             "| window | " + " | ".join(f"{name} per run (mean)" for name, _ in groups) + " |",
+             "|---|" + "---|" * len(groups)]
+    for lo, hi in windows_of(study, horizon):
+        cells = []
+        for _, frame in groups:
+            means = trial_window_means(frame, lo, hi)
+            cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
+        lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def summary_windows(study: Study, evidence: Evidence) -> list[str]:
+    """The sweep against ``against`` per window, with the verdict of each and when the windows were chosen."""
+    found = window_groups(study, evidence)
+    if found is None or len(found[1]) < 2:
+        return []
+    horizon, groups = found
+    (b_name, b_evals), (a_name, a_evals) = groups
+    parts = []
+    for lo, hi in windows_of(study, horizon):
+        b, a = (trial_window_means(evals, lo, hi).to_numpy() for evals in (b_evals, a_evals))
+        if len(a) and len(b):
+            o = Ordering(a_name, b_name, a, b)
+            parts.append(f"{window(lo, hi)} {fmt(a.mean())} ({runs_text(len(a))}) against {fmt(b.mean())} "
+                         f"({runs_text(len(b))}), p {o.p_greater:.2f}: {o.verdict}")
+    if not parts:
+        return []
+    if study.windows_fixed not in FIXED_TEXT:
+        raise study.error("windows_fixed", "say whether the windows were fixed 'before' or 'after' the data was seen")
+    fixed = FIXED_TEXT[study.windows_fixed]
+    note = f", and {study.windows_note}" if study.windows_note else ""
+    return [f"- **{study.option('claim', str)}** ({study.option('task', str)}, {a_name} > {b_name}, "
+            f"mean evaluation return per window; {fixed}{note}): " + "; ".join(parts) + "."]
