@@ -78,7 +78,6 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
         "harness.commands.run": {"harness.trial.trainer",  # torch
                                  "harness.trial.tracking",  # mlflow
                                  "harness.trial.device"},  # torch, for --dry-run's precision
-        "harness.commands.eval": {"harness.trial.trainer"},  # torch
         "harness.commands.sweep": {"harness.sweep.driver", "harness.sweep.estimate"},  # Ray / torch, when used
         "harness.commands.report": {"reports", "reports.stats", "reports.load", "reports.pdf",  # pandas
                                     "reports.runs"},
@@ -107,7 +106,7 @@ def test_imports_inside_functions_are_of_heavy_or_optional_packages_only():
 def test_reports_and_the_shared_modules_import_without_torch():
     code = ("import sys, reports.pdf, reports.figures, reports.stats, reports.table1, reports.load, "
             "harness.core.errors, harness.core.tasks, harness.core.rundir, harness.trial.config, "
-            "harness.sweep.budgets; print(sorted(m for m in ('torch', 'gymnasium', 'harness.trial.envs', "
-            "'harness.trial.trainer') if m in sys.modules))")
+            "harness.trial.rundir_config, harness.sweep.budgets; print(sorted(m for m in ('torch', 'gymnasium', "
+            "'harness.trial.envs', 'harness.trial.trainer') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr

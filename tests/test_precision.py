@@ -19,7 +19,8 @@ from harness.sweep.driver import SweepOptions, emulated_bf16_note, plan
 from harness.sweep.grid import expand, load_sweep
 from harness.trial.config import read_config_file
 from harness.trial.registry import get_algo
-from harness.trial.trainer import Trainer, read_run_config
+from harness.trial.rundir_config import read_run_config
+from harness.trial.trainer import Trainer
 from tests.test_sweep import write_sweep
 from tests.test_trainer import metrics, tiny_run, train
 

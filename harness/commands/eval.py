@@ -35,6 +35,7 @@ from harness.core.tasks import TASKS, TaskSpec, get_task
 from harness.trial.config import MAX_THREADS, SEED_MAX, RunConfig
 from harness.trial.envs import make_env, run_episode
 from harness.trial.registry import get_algo
+from harness.trial.rundir_config import read_run_config
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 MAX_EPISODES = 100_000
@@ -70,8 +71,6 @@ class Policy:
 def load_policy(run_dir: Path | str, checkpoint: bool = False) -> Policy:
     """The policy of ``run_dir``: ``actor.pt`` of a finished run, else (or with ``checkpoint``)
     the latest ``checkpoint.pt``."""
-    from harness.trial.trainer import read_run_config
-
     run_dir = Path(run_dir)
     run, params = read_run_config(run_dir)
     task = get_task(run.task)

@@ -16,6 +16,7 @@ from harness.core.rundir import METRICS_FILE, run_id
 from harness.core.tasks import get_task
 from harness.trial.config import RunConfig, build, config_text, parse_overrides, read_config_file
 from harness.trial.registry import get_algo
+from harness.trial.rundir_config import read_run_config
 from harness.tune.tuned import resolve_tuned
 
 
@@ -61,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from harness.trial.trainer import Interrupted, Trainer, read_run_config
+    from harness.trial.trainer import Interrupted, Trainer
 
     if args.resume is not None:
         run_options = ("algo", "task", "demos", "demos_dir", "seed", "eval_every", "eval_episodes",

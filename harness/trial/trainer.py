@@ -41,7 +41,7 @@ from algorithms.base import Algorithm, Demonstrations, RunningMeans, Transition
 from algorithms.precision import update_precision
 from harness.core import validate
 from harness.core.errors import ConfigError, HarnessError
-from harness.core.files import atomic_torch_save, atomic_write_bytes, remove_stale_temporaries
+from harness.core.files import atomic_torch_save, remove_stale_temporaries
 from harness.core.locks import FALLBACK_FILE, DirectoryLock
 from harness.core.provenance import record_segment
 from harness.core.rundir import (
@@ -51,15 +51,15 @@ from harness.core.rundir import (
     METRICS_FILE,
     STATUS_FILE,
     MetricsLog,
-    recorded_run_keys,
     write_status,
 )
 from harness.core.tasks import TASKS, get_task
 from harness.demos import ensure_demos
-from harness.trial.config import RunConfig, build, config_text, read_yaml
+from harness.trial.config import RunConfig
 from harness.trial.device import resolve_device, with_resolved_precision
 from harness.trial.envs import EVALUATION_ENVS, make_env, run_episodes
 from harness.trial.registry import get_algo
+from harness.trial.rundir_config import read_run_config, write_config
 
 PROGRESS_EVERY = 500
 """environment steps between ``on_progress`` calls"""
@@ -670,20 +670,3 @@ def load_run_demos(run: RunConfig) -> Demonstrations | None:
     demos_dir = Path(run.demos_dir) if run.demos_dir else None
     return ensure_demos(run.demos, get_task(run.task), demos_dir, fetch=run.fetch_demos)
 
-
-# ---------------------------------------------------------------------- run directory files
-def write_config(run_dir: Path, run: RunConfig, params: Any) -> None:
-    atomic_write_bytes(run_dir / CONFIG_FILE, config_text(run, params).encode())
-
-
-def read_run_config(run_dir: Path) -> tuple[RunConfig, Any]:
-    run_dir = Path(run_dir)
-    config = run_dir / CONFIG_FILE
-    if not run_dir.is_dir() or not config.is_file():
-        raise HarnessError(f"{run_dir} is not a run directory (no {CONFIG_FILE} in it)")
-    data = read_yaml(config)
-    if not isinstance(data.get("run"), dict) or not isinstance(data.get("params"), dict):
-        raise ConfigError(f"{config} is not a run config: it needs 'run' and 'params' mappings")
-    run = build(RunConfig, recorded_run_keys(data["run"]), where=str(config))
-    params = build(get_algo(run.algo).cls.Config, data["params"], where=f"{config} params")
-    return run, params
