@@ -409,3 +409,22 @@ def test_a_declaration_that_is_not_yaml_is_refused(tmp_path):
     (tmp_path / "broken" / STUDY_FILE).write_text("kind: [unclosed")
     with pytest.raises(HarnessError, match=r"broken/study.yaml: not readable YAML"):
         evidence.render(tmp_path)
+
+
+def test_table1s_column_gives_each_finished_seeds_surpass_step_and_performance_beside_the_papers(tmp_path):
+    copy_reference(tmp_path)
+    sweep = tmp_path / "table1_paper_text"
+    write_trial(sweep, "asilfd", 10, 3675.0, steps=40_000, name="s10")  # 1.05 from the start
+    write_trial(sweep, "asilfd", 20, 3325.0, steps=40_000, name="s20")  # 0.95: never above 3500
+    write_trial(sweep, "asilfd", 30, 9999.0, steps=40_000, name="s30", finished=False)  # still training
+    text = evidence.render(tmp_path)
+    block = text.split("## Table 1's A-SILfD column at 500k steps")[1]
+    # seed mean 3500 is not above 3500: "No"; evaluated performance (3675 + 3325) / 2 / 3500 = 1.00
+    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 (1.05 / 0.95) | 1.05 | seed 30 at 40k |"
+            in block)
+    assert "| Walker2d-v5 | 0 of 3 | – | 130k | – | 1.43 | – |" in block and "9999" not in text
+    summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
+    assert ("- **Table 1's A-SILfD column, paper text, 40k steps** (Hopper-v5, 2 of 3 seeds finished): does not "
+            "stay above the basic reward 3500 (per seed 2.0k / No; the paper: 180k); evaluated performance 1.00 "
+            "(per seed 1.05 / 0.95) against the paper's 1.05.") in summary
+    assert "no finished seed yet on Walker2d-v5, HalfCheetah-v5, Ant-v5." in summary

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from reports.studies import authors, methods, precision, sweeps, switch
+from reports.studies import authors, methods, precision, sweeps, switch, table1_column
 from reports.studies.data import Evidence
 from reports.studies.study import Study, find_studies
 
@@ -42,6 +42,8 @@ KINDS: dict[str, Kind] = {
                    "a sweep's trials rerun in another precision, under their trials"),
     "sweep_windows": Kind(sweeps.render_windows, sweeps.WINDOWS_OPTIONS, sweeps.summary_windows,
                           "a sweep against another's trials, per window of steps"),
+    "table1": Kind(table1_column.render, table1_column.OPTIONS, table1_column.summary,
+                   "one method's Table 1 column per task: surpass steps and evaluated performance, per seed"),
 }
 
 

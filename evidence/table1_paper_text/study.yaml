@@ -1,0 +1,18 @@
+kind: table1
+title: "Table 1's A-SILfD column at 500k steps, the paper-text configuration (`sweeps/table1_paper_text.yaml`)"
+question: >-
+  Does A-SILfD as the paper's text describes it surpass each task's basic reward when Table 1 says, and reach
+  Table 1's evaluated performance at the paper's 500k steps?
+order: 60
+name: paper text
+method: asilfd
+tasks: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5]
+seeds: [10, 20, 30]
+text: >-
+  The paper's text's A-SILfD (one hidden layer of 256, raw λ term, best-K eviction of B_e, no random start
+  steps, no policy delay, linear λ), expert demos, 500k online steps, 10 evaluation episodes every 2000 steps
+  (the authors' code's cadence; the paper states none), float32; run in chunks of whole trials and committed
+  trial by trial (`evidence/README.md`). Finished trials only: a seed still training is named in the last
+  column and counts in no number. Surpass step: the step after which the trailing mean of 5 evaluations stays
+  above the basic reward to the end (`reports.table1`, Table 1's rule), of the seed-mean curve, then of each
+  seed's own; evaluated performance: the last evaluation's return ÷ the basic reward.
