@@ -65,7 +65,9 @@ class Study:
     order: float
     level: int = 2
     text: str = ""
+    """prose above the kind's tables"""
     notes: str = ""
+    """prose below them, where the kind has a place for it"""
     when_empty: str | None = None
     """the section's text when its kind finds nothing to show; without it the section is left out"""
     runs: tuple[Source, ...] = ()
@@ -84,10 +86,9 @@ class Study:
         return f"{'#' * self.level} {self.title}"
 
     def prose(self, key: str = "text", **values: Any) -> str:
-        """``text`` (or another prose key) with its ``{names}`` filled in."""
-        template = getattr(self, key) if key in ("text", "notes") else self.option(key, str)
+        """``text`` (or ``notes``) with its ``{names}`` filled in."""
         try:
-            return template.format(**values)
+            return getattr(self, key).format(**values)
         except (KeyError, IndexError, ValueError) as e:
             raise self.error(key, f"its {{...}} names {sorted(values)} only ({e})") from None
 
