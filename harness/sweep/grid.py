@@ -14,14 +14,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from algorithms.precision import resolve_precision
 from harness.core.errors import HarnessError, suggest
 from harness.core.rundir import demos_tag, safe_id
 from harness.core.tasks import get_task
 from harness.sweep.budgets import Budget, scale_params, with_steps
 from harness.sweep.errors import SweepError
 from harness.sweep.schema import Sweep, Variant, read_sweep_file
-from harness.trial.config import RunConfig, build, to_dict
+from harness.trial.config import RunConfig, build, resolve_run_precision, to_dict
 from harness.trial.registry import get_algo
 from harness.tune.tuned import resolve_tuned
 
@@ -107,7 +106,7 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
     check_size(sweep)
     used_patterns: set[str] = set() if used is None else used
     device = "cuda" if sweep.resources.gpu > 0 else "cpu"
-    resolved_precision = resolve_precision(precision or sweep.precision, device)  # the CPU's flags, read once
+    precision = precision or sweep.precision
     trials: list[Trial] = []
     seen: dict[str, str] = {}  # trial id → its demos
     for algo in sweep.algorithms:
@@ -132,8 +131,11 @@ def expand(sweep: Sweep, budget_name: str, steps: int | None = None, demos_dir: 
                 algo=algo, task=task, demos=demos, demos_dir=demos_dir, seed=seed, steps=budget.steps,
                 eval_every=min(budget.eval_every, budget.steps), eval_episodes=budget.eval_episodes,
                 checkpoint_every=budget.checkpoint_every, threads=sweep.resources.cpu,
-                device=device, precision=resolved_precision, compile=sweep.compile,
+                device=device, precision=precision, compile=sweep.compile,
             )
+            if precision == "auto":  # resolved at the first trial, for all: one read of the CPU's flags
+                run = resolve_run_precision(run, device)
+                precision = run.precision
             trials.append(Trial(tid, algo, task, demos, seed, variant.name, _plain(overrides), run))
     if used is None:
         check_patterns(sweep, budget_name, budget, used_patterns)

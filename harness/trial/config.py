@@ -15,13 +15,13 @@ import math
 import re
 import types
 import typing
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from algorithms.precision import PRECISION_CHOICES
+from algorithms.precision import PRECISION_CHOICES, resolve_precision
 from harness.core.errors import ConfigError, shown, suggest
 from harness.core.rundir import recorded_run_keys
 from harness.core.tasks import PAPER_EVAL_EPISODES, PAPER_EVAL_EVERY, PAPER_STEPS
@@ -80,6 +80,14 @@ class RunConfig:
             raise ConfigError(f"seed must be in [0, {SEED_MAX}] (numpy's seed range), got {self.seed}")
         if not DEVICE_PATTERN.fullmatch(self.device):
             raise ConfigError(f"device {shown(self.device)} is not one of {DEVICE_HELP}")
+
+
+def resolve_run_precision(run: RunConfig, device_type: str) -> RunConfig:
+    """``run`` with precision ``auto`` resolved for a device of ``device_type`` (cpu, cuda): the one
+    place a run's ``auto`` becomes fp32 or bf16. A run resolves it for the device it trains on
+    (``harness.trial.device.with_resolved_precision``); a sweep, once on its driver, for the device
+    its trials name (``harness.sweep.grid.expand``), so that every trial runs at one precision."""
+    return replace(run, precision=resolve_precision(run.precision, device_type))
 
 
 def _coerce(value: Any, annotation: Any, key: str) -> Any:

@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import torch
 
-from algorithms.precision import resolve_precision
 from harness.core.errors import HarnessError
-from harness.trial.config import DEVICE_HELP, DEVICE_PATTERN, RunConfig
+from harness.trial.config import DEVICE_HELP, DEVICE_PATTERN, RunConfig, resolve_run_precision
 
 
 def with_resolved_precision(run: RunConfig) -> RunConfig:
-    """``run`` with precision ``auto`` resolved for the device it trains on here."""
-    return replace(run, precision=resolve_precision(run.precision, resolve_device(run.device).type))
+    """``run`` with precision ``auto`` resolved for the device it trains on here (a device the host
+    lacks fails here, whatever the precision)."""
+    return resolve_run_precision(run, resolve_device(run.device).type)
 
 
 def resolve_device(name: str) -> torch.device:

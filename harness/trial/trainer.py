@@ -55,8 +55,8 @@ from harness.core.rundir import (
 )
 from harness.core.tasks import TASKS, get_task
 from harness.demos import ensure_demos
-from harness.trial.config import RunConfig
-from harness.trial.device import resolve_device, with_resolved_precision
+from harness.trial.config import RunConfig, resolve_run_precision
+from harness.trial.device import resolve_device
 from harness.trial.envs import EVALUATION_ENVS, make_env, run_episodes
 from harness.trial.registry import get_algo
 from harness.trial.rundir_config import read_run_config, write_config
@@ -169,7 +169,7 @@ class Trainer:
         on_progress: Callable[[int], None] | None = None,
     ):
         self.device = resolve_device(run.device)
-        run = with_resolved_precision(run)
+        run = resolve_run_precision(run, self.device.type)
         self.run, self.params, self.run_dir = run, params, Path(run_dir)
         self.task = get_task(run.task)
         self.entry = get_algo(run.algo)
