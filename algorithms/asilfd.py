@@ -75,7 +75,6 @@ class ASILfDConfig(ExperienceBufferConfig, LambdaConfig, ActorCriticConfig):
 
 
 class ASILfD(ActorCritic):
-    name = "asilfd"
     uses_demos = True
     Config = ASILfDConfig
     cfg: ASILfDConfig

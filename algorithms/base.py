@@ -153,12 +153,19 @@ class Algorithm(ABC):
     """
 
     name: str = ""
+    """the method's registry key, set on the class when the registry imports it
+    (``harness.trial.registry.AlgoEntry.cls``); empty on a class used without it"""
     uses_demos: bool = False
     PROGRESS: dict[str, tuple[str, str]] = {}
     """``stats`` keys shown on the progress bar beside the return: key → (label, format spec)"""
     COMPILABLE: tuple[str, ...] = ()
     """methods ``compile_update`` wraps in ``torch.compile``: only those measured to pay for
     their compile time (BENCHMARKS.md, ``benchmarks/compile.py``)"""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        # A subclass never inherits the name the registry gave its base (TD3BC is not td3_lfd).
+        cls.name = cls.__dict__.get("name", "")
 
     def compile_update(self) -> None:
         """``harness run --compile``: the ``COMPILABLE`` methods through inductor. The random

@@ -179,7 +179,8 @@ class AdversarialImitation(ActorCritic):
 
     def require_demos(self, demos: Demonstrations | None) -> Demonstrations:
         if demos is None or len(demos) == 0:
-            raise ValueError(f"{self.name} imitates demonstrations and cannot run without them (demos: none)")
+            raise ValueError(f"{self.name or type(self).__name__} imitates demonstrations and cannot run without "
+                             "them (demos: none)")
         return demos
 
     def demo_arrays(self, demos: Demonstrations) -> dict[str, np.ndarray]:

@@ -64,7 +64,6 @@ class AWACConfig(DemoReplayPretrainingConfig, AdvantageWeightedConfig):
 
 
 class AWAC(DemoReplayPretraining, AdvantageWeighted):
-    name = "awac"
     Config = AWACConfig
     cfg: AWACConfig
 

@@ -60,7 +60,6 @@ class DACConfig(DiscriminatorConfig, TD3Config):
 
 
 class DAC(AdversarialImitation, TD3):
-    name = "dac"
     Config = DACConfig
     cfg: DACConfig
 

@@ -61,7 +61,6 @@ class IQLConfig(DemoReplayPretrainingConfig, AdvantageWeightedConfig):
 
 
 class IQL(DemoReplayPretraining, AdvantageWeighted):
-    name = "iql"
     Config = IQLConfig
     cfg: IQLConfig
 

@@ -89,7 +89,6 @@ class OPOLOConfig(DiscriminatorConfig, TD3Config):
 
 
 class OPOLO(AdversarialImitation, TD3):
-    name = "opolo"
     Config = OPOLOConfig
     cfg: OPOLOConfig
     state_only = True

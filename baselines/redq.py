@@ -34,5 +34,4 @@ class REDQConfig(ActorCriticConfig):
 
 
 class REDQ(ActorCritic):
-    name = "redq"
     Config = REDQConfig

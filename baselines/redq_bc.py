@@ -30,5 +30,4 @@ class REDQBCConfig(BCPretrainingConfig, REDQConfig):
 
 
 class REDQBC(BCPretraining, REDQ):
-    name = "redq_bc"
     Config = REDQBCConfig

@@ -31,5 +31,4 @@ class REDQLfDConfig(DemoReplayPretrainingConfig, REDQConfig):
 
 
 class REDQLfD(DemoReplayPretraining, REDQ):
-    name = "redq_lfd"
     Config = REDQLfDConfig

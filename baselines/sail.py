@@ -80,7 +80,6 @@ class SAILConfig(DiscriminatorConfig, TD3Config):
 
 
 class SAIL(AdversarialImitation, TD3):
-    name = "sail"
     Config = SAILConfig
     cfg: SAILConfig
     PROGRESS = {"buffer/r_min": ("r_min", ".0f")}  # the teacher buffer's lowest return

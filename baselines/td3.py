@@ -62,7 +62,6 @@ class TD3Config(ActorCriticConfig):
 
 
 class TD3(ActorCritic):
-    name = "td3"
     Config = TD3Config
     cfg: TD3Config
 
@@ -80,7 +79,6 @@ class TD3BCInitConfig(BCPretrainingConfig, TD3Config):
 
 
 class TD3BCInit(BCPretraining, TD3):
-    name = "td3_bc_init"
     Config = TD3BCInitConfig
 
 
@@ -90,5 +88,4 @@ class TD3LfDConfig(DemoReplayPretrainingConfig, TD3Config):
 
 
 class TD3LfD(DemoReplayPretraining, TD3):
-    name = "td3_lfd"
     Config = TD3LfDConfig

@@ -55,7 +55,6 @@ class TD3BCConfig(TD3LfDConfig):
 
 
 class TD3BC(TD3LfD):
-    name = "td3_bc"
     Config = TD3BCConfig
     cfg: TD3BCConfig
 

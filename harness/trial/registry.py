@@ -1,6 +1,7 @@
 """Name → method. Every method the harness can run is one entry here, and the entry is everything
 the rest of the harness knows of it: its class, its one-line description, its label and place in
-the figures and tables, and its per-task defaults.
+the figures and tables, and its per-task defaults. Its key is the method's one name: the class
+gets it as ``name`` when the registry imports it, and configs and run directories record it.
 
 The class (and with it torch) is imported the first time ``entry.cls`` is read, so that the reports
 and ``harness --help`` can read labels and order without it. A method defined elsewhere is added
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
 
@@ -42,10 +43,15 @@ class AlgoEntry:
     last; colours follow it); None: after those, alphabetically"""
     task_defaults_path: str | None = None
     """``module:NAME`` of a per-task-family mapping of settings that override the config's defaults"""
+    name: str = field(default="", compare=False)
+    """its key in ``ALGORITHMS``, filled in there (and by ``register``), not given"""
 
     @cached_property
     def cls(self) -> type:
-        return _resolve(self.path)
+        """The ``Algorithm`` subclass, imported now, its ``name`` set to the entry's."""
+        cls = _resolve(self.path)
+        cls.name = self.name
+        return cls
 
     @cached_property
     def task_defaults(self) -> dict[str, dict[str, Any]]:
@@ -54,7 +60,7 @@ class AlgoEntry:
 
     def make_config(self, task: TaskSpec, overrides: dict[str, Any]) -> Any:
         values = {**self.task_defaults.get(task.family, {}), **overrides}
-        return build(self.cls.Config, values, where=f"{self.cls.name} params")
+        return build(self.cls.Config, values, where=f"{self.name} params")
 
 
 AUTHORS_PRETRAIN = "algorithms.pretraining:AUTHORS_PRETRAIN_STEPS"
@@ -114,13 +120,14 @@ ALGORITHMS: dict[str, AlgoEntry] = {
                       "SAIL (Zhu et al. 2022) on TD3: self-adaptive teacher buffer, r_env + 0.1 r_D",
                       "SAIL", 9),
 }
+ALGORITHMS = {name: replace(entry, name=name) for name, entry in ALGORITHMS.items()}  # each told its key
 
 
 def register(name: str, entry: AlgoEntry) -> None:
     """Add a method defined outside this package (``docs/extending.md``)."""
     if name in ALGORITHMS and ALGORITHMS[name] != entry:
         raise HarnessError(f"algorithm {name!r} is registered already, as {ALGORITHMS[name].path}")
-    ALGORITHMS[name] = entry
+    ALGORITHMS[name] = replace(entry, name=name)
 
 
 def get_algo(name: str) -> AlgoEntry:
