@@ -47,8 +47,10 @@ AUTHORS_TASK_DEFAULTS: dict[str, dict[str, float]] = {
 
 @dataclass(frozen=True)
 class ASILfDConfig(ExperienceBufferConfig, LambdaConfig, ActorCriticConfig):
-    """The shared update's settings, λ's (``LambdaConfig``), B_e's (``ExperienceBufferConfig``)
-    and these."""
+    """The shared update's settings (``ActorCriticConfig``), λ's (``LambdaConfig``), B_e's
+    (``ExperienceBufferConfig``) and these, in that order: dataclasses take the bases' fields
+    last base first. ``__post_init__`` checks them all: the shared ones through ``super()``, λ's
+    and B_e's with their own checks (those bases have no ``__post_init__``)."""
 
     ratio: float = 0.25
     """α, the share of each mini-batch drawn from B_e"""

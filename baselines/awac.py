@@ -40,6 +40,10 @@ AWAC_WEIGHTS = ("softmax", "clip")
 
 @dataclass(frozen=True)
 class AWACConfig(DemoReplayPretrainingConfig, AdvantageWeightedConfig):
+    """The advantage-weighted update's settings (``AdvantageWeightedConfig``), the offline phase's
+    ``pretrain_steps`` (``DemoReplayPretrainingConfig``) and these, in that order (a few of the
+    update's defaults redefined: the authors' MuJoCo script); each base checks its own fields."""
+
     awac_lambda: float = 1.0
     """λ, the temperature of the advantage weights exp(A/λ) (the paper's MuJoCo value)"""
     weights: str = "softmax"

@@ -46,6 +46,10 @@ def expectile_loss(u: torch.Tensor, expectile: float) -> torch.Tensor:
 
 @dataclass(frozen=True)
 class IQLConfig(DemoReplayPretrainingConfig, AdvantageWeightedConfig):
+    """The advantage-weighted update's settings (``AdvantageWeightedConfig``), the offline phase's
+    ``pretrain_steps`` (``DemoReplayPretrainingConfig``) and these, in that order; each base checks
+    its own fields."""
+
     expectile: float = 0.7
     """τ of the expectile regression for V (the paper's MuJoCo value)"""
     beta: float = 3.0
