@@ -43,7 +43,6 @@ class ToyBCConfig:
 
 
 class ToyBC(Algorithm):
-    name = "toy_bc"
     uses_demos = True
     Config = ToyBCConfig
 

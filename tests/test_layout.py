@@ -110,3 +110,27 @@ def test_reports_and_the_shared_modules_import_without_torch():
             "'harness.trial.envs', 'harness.trial.trainer') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def reachable(start: str, modules: dict[str, Path]) -> set[str]:
+    """Every project module ``start`` imports, directly or through others, inside functions too."""
+    seen, todo = set(), [start]
+    while todo:
+        for name, _ in imports(modules[todo.pop()], modules):
+            if name not in seen:
+                seen.add(name)
+                todo.append(name)
+    return seen
+
+
+def test_the_boundaries_between_the_parts_hold():
+    """Reports read run directories, not the code that trains or the commands; demos do not train;
+    the ground every part stands on (``harness.core``) imports none of the parts."""
+    modules = project_modules()
+    rules = {"reports": ("harness.trial.trainer", "harness.trial.envs", "harness.commands"),
+             "harness.demos": ("harness.trial.trainer",),
+             "harness.core": ("harness.trial", "harness.commands", "harness.sweep", "harness.tune", "harness.demos")}
+    for package, forbidden in rules.items():
+        for module in (m for m in modules if m == package or m.startswith(f"{package}.")):
+            crossed = sorted(n for n in reachable(module, modules) if n.startswith(forbidden))
+            assert not crossed, f"{module} imports {crossed[0]} (through its imports)"

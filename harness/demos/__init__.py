@@ -9,8 +9,9 @@ The public entry (what the trainer, the sweep and the tests use)::
     DemoError, MissingDemos, FetchError  what goes wrong, each message naming the file or set
 
 Inside: ``errors``, ``naming`` (folders, file pattern, set names), ``paper_format``,
-``canonical``, ``minari``, ``loading``, ``sources``, ``fetch``, ``store``, ``generate`` and ``cli``
-(``harness demos``).
+``canonical``, ``minari``, ``loading``, ``sources``, ``fetch``, ``store`` and ``generate`` (which
+chooses, rolls out and stores; the training run it draws its policies from is
+``harness.trial.snapshots``). The command, ``harness demos``, is ``harness.commands.demos``.
 """
 
 from harness.demos.errors import DemoError, FetchError, MissingDemos
