@@ -59,12 +59,15 @@ def render(root: Path) -> str:
 
 
 def listing(root: Path) -> str:
-    """Each study: where, what it asks, how it compares, which runs, which windows and when they were fixed."""
+    """Each study: where it sits, what it asks, how it compares, which runs, which windows and when
+    they were fixed; a folder it names that does not exist (yet) is marked."""
     lines = []
     for study in find(root):
         windows = ", ".join(f"{lo}–{hi}" for lo, hi in study.windows)
-        lines += [f"{study.folder}/ ({study.kind}: {KINDS[study.kind].describes})", f"  question: {study.question}"]
-        lines += [f"  {name}: " + "; ".join(map(source_text, sources)) for name, sources in study_sources(study)]
+        lines += [f"{study.folder}/ (order {study.order:g}, level {study.level}; {study.kind}: "
+                  f"{KINDS[study.kind].describes})", f"  question: {study.question}"]
+        lines += [f"  {name}: " + "; ".join(source_text(s, root) for s in sources)
+                  for name, sources in study_sources(study)]
         if windows or study.windows_fixed:
             lines.append(f"  windows: {windows or 'as its options say'}, fixed {study.windows_fixed} the data was seen"
                          + (f" ({study.windows_note})" if study.windows_note else ""))
@@ -72,17 +75,16 @@ def listing(root: Path) -> str:
 
 
 def study_sources(study: Study) -> list[tuple[str, tuple[Source, ...]]]:
-    """The runs a study reads: its ``runs``, or the sources among its kind's options where it names some."""
-    named = [(key, study.sources(key) if isinstance(value, list) else (study.source(key),))
-             for key, value in study.options.items()
-             if isinstance(value, dict) and "from" in value
-             or isinstance(value, list) and value and all(isinstance(v, dict) and "from" in v for v in value)]
-    return [("runs", study.runs), *named] if KINDS[study.kind].reads_runs else named
+    """The runs a study reads: its ``runs`` where its kind reads them, and the sources its options name."""
+    named = [(key, (value,) if isinstance(value, Source) else value) for key, value in study.options.items()
+             if isinstance(value, Source) or isinstance(value, tuple) and all(isinstance(v, Source) for v in value)]
+    return [("runs", study.runs), *named] if KINDS[study.kind].schema.reads_runs else named
 
 
-def source_text(source: Source) -> str:
+def source_text(source: Source, root: Path) -> str:
     where = ", ".join(f"{k}={'|'.join(map(str, v)) if isinstance(v, list) else v}" for k, v in source.where.items())
-    return source.folder + (f" where {where}" if where else "")
+    return (source.folder + (f" where {where}" if where else "")
+            + ("" if (root / source.folder).is_dir() else " (no such folder yet)"))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -374,25 +374,49 @@ def test_a_new_study_is_a_folder_with_its_runs_and_a_declaration(tmp_path):
     assert block.index("| 10 | never | 300 | 300 | 0 |") < block.index("## bf16 against fp32")  # at its order
     assert "| 20 | 26,037 | 300 | 360 | 60 |" in block  # 20k–31.1k: 3 of its 6 evaluations at +120
     listed = evidence.listing(tmp_path)
-    assert "utd_two/ (switch: " in listed and "  question: Does utd 2 learn faster?" in listed
+    assert "utd_two/ (order 13, level 3; switch: " in listed and "  question: Does utd 2 learn faster?" in listed
     assert "  windows: 10000–20000, 20000–31100, fixed after the data was seen" in listed
 
 
-@pytest.mark.parametrize(("change", "named"), [
-    ({"kind": "bogus"}, "kind: expected one of"),
-    ({"colour": "red"}, "colour: not a key of a switch study"),
-    ({"windows_fixed": None}, "windows_fixed: say whether the windows were fixed 'before' or 'after'"),
-    ({"windows": [[20000, 10000]]}, "windows: expected a list of [first step, last step] pairs"),
-    ({"runs": [{"from": "/etc"}]}, "runs[0]: 'from' must be a folder under the evidence root"),
-    ({"runs": [{"from": "../outside"}]}, "runs[0]: 'from' must be a folder under the evidence root"),
-    ({"against": {"from": "check", "where": {"colour": "red"}}}, "where: no column 'colour'"),
-    ({"text": "{nothing}"}, "text: its {...} names ['admissions'] only"),
-    ({"title": 3}, "title: expected text"),
+@pytest.mark.parametrize(("folder", "change", "named"), [
+    ("truncation_terminal", {"kind": "bogus"}, "kind: expected one of"),
+    ("truncation_terminal", {"kind": ["switch"]}, "kind: expected one of"),
+    ("truncation_terminal", {"colour": "red"}, "colour: not a key of a switch study"),
+    ("truncation_terminal", {"windows_fixed": None}, "windows_fixed: say whether the windows were fixed 'before'"),
+    ("truncation_terminal", {"windows_fixed": "maybe"}, "windows_fixed: say whether the windows were fixed"),
+    ("truncation_terminal", {"windows": None, "windows_fixed": None}, "windows: a switch study scores its runs"),
+    ("truncation_terminal", {"windows": [[20000, 10000]]}, "windows: expected a list of [first step, last step]"),
+    ("truncation_terminal", {"level": 2.0}, "level: expected 2, 3 or 4"),
+    ("truncation_terminal", {"runs": []}, "runs: expected a list of sources"),
+    ("truncation_terminal", {"runs": [{"from": "/etc"}]}, "runs: [0]: from: expected a folder under the evidence"),
+    ("truncation_terminal", {"runs": [{"from": "../outside"}]}, "runs: [0]: from: expected a folder under the"),
+    ("truncation_terminal", {"against": {"from": "check", "where": {"colour": "red"}}},
+     "against: where: no column 'colour'"),
+    ("truncation_terminal", {"against": {"form": "check"}}, "against: unknown key 'form'"),
+    ("truncation_terminal", {"columns": [[1]]}, "columns: [0]: expected one of first_admission"),
+    ("truncation_terminal", {"name": None}, "name: missing (a switch study needs it)"),
+    ("truncation_terminal", {"text": "{nothing}"}, "text: its {...} may name admissions only"),
+    ("truncation_terminal", {"text": "{admissions.x}"}, "text: its {...} may name admissions only"),
+    ("truncation_terminal", {"title": 3}, "title: expected text"),
+    ("fidelity", {"ranking": ["asilfd"]}, "ranking: expected a list of at least 2"),
+    ("fidelity", {"checkpoints": ["50k"]}, "checkpoints: [0]: expected a positive whole number"),
+    ("fidelity", {"curve_every": 0}, "curve_every: expected a positive whole number"),
+    ("fidelity", {"tasks": ["Hoper-v5"]}, "tasks: [0]: expected a task"),
+    ("fidelity", {"tasks": ["Hopper-v5", "Hopper-v5"]}, "tasks: lists a value twice"),
+    ("fidelity", {"runs": [{"from": "fidelity"}]}, "runs: not a key of a sweep study"),
+    ("fidelity_paper_text", {"window_size": -5}, "window_size: expected a positive whole number"),
+    ("fidelity_paper_text", {"windows_fixed": None}, "windows_fixed: say whether the windows were fixed"),
+    ("table1_paper_text", {"seeds": ["10"]}, "seeds: [0]: expected a seed"),
+    ("table1_paper_text", {"method": "ppo"}, "method: expected one of"),
+    ("baselines", {"beside": {"from": "check"}}, "beside: method: expected text"),
+    ("reference", {"theirs": [{"from": "reference", "described": "{x}"}]}, "theirs: described: its {...} may name"),
+    ("reference", {"theirs": [{"from": "nowhere", "described": "runs"}]}, "theirs: no CSV of runs in nowhere"),
 ])
-def test_a_bad_declaration_is_refused_naming_its_file_and_key_and_nothing_is_written(tmp_path, change, named):
+def test_a_bad_declaration_is_refused_naming_its_file_and_key_and_nothing_is_written(tmp_path, folder, change,
+                                                                                   named):
     copy_reference(tmp_path)
     write_run(tmp_path / "check", "d10", 10, [300.0] * 15)
-    declaration = tmp_path / "truncation_terminal" / STUDY_FILE
+    declaration = tmp_path / folder / STUDY_FILE
     data = {**yaml.safe_load(declaration.read_text()), **change}
     declaration.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}))
     out = tmp_path / "RESULTS.md"
@@ -401,7 +425,16 @@ def test_a_bad_declaration_is_refused_naming_its_file_and_key_and_nothing_is_wri
     assert out.read_text() == "kept"
     with pytest.raises(HarnessError) as e:
         evidence.render(tmp_path)
-    assert str(e.value).startswith(f"{declaration}: ") and named in str(e.value)
+    assert str(e.value).startswith(f"{declaration}: ") and named in str(e.value), str(e.value)
+
+
+def test_a_root_without_studies_is_refused_instead_of_writing_an_empty_results_md(tmp_path):
+    with pytest.raises(HarnessError, match="not a folder of evidence"):
+        evidence.render(tmp_path / "nowhere")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(HarnessError, match="no study.yaml under it"):
+        evidence.render(empty)
 
 
 def test_a_declaration_that_is_not_yaml_is_refused(tmp_path):
@@ -417,12 +450,14 @@ def test_table1s_column_gives_each_finished_seeds_surpass_step_and_performance_b
     write_trial(sweep, "asilfd", 10, 3675.0, steps=40_000, name="s10")  # 1.05 from the start
     write_trial(sweep, "asilfd", 20, 3325.0, steps=40_000, name="s20")  # 0.95: never above 3500
     write_trial(sweep, "asilfd", 30, 9999.0, steps=40_000, name="s30", finished=False)  # still training
+    write_trial(sweep, "redq", 10, 100.0, steps=40_000, name="r10")  # another method: not A-SILfD's column
     text = evidence.render(tmp_path)
     block = text.split("## Table 1's A-SILfD column at 500k steps")[1]
     # seed mean 3500 is not above 3500: "No"; evaluated performance (3675 + 3325) / 2 / 3500 = 1.00
-    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 (1.05 / 0.95) | 1.05 | seed 30 at 40k |"
-            in block)
-    assert "| Walker2d-v5 | 0 of 3 | – | 130k | – | 1.43 | – |" in block and "9999" not in text
+    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 (1.05 / 0.95) | 1.05 | seed 30: unfinished "
+            "at 40k |") in block
+    assert "| Walker2d-v5 | 0 of 3 | – | 130k | – | 1.43 | seeds 10, 20, 30: none committed |" in block
+    assert "9999" not in text
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
     assert ("- **Table 1's A-SILfD column, paper text, 40k steps** (Hopper-v5, 2 of 3 seeds finished): does not "
             "stay above the basic reward 3500 (per seed 2.0k / No; the paper: 180k); evaluated performance 1.00 "

@@ -12,7 +12,10 @@ text: >-
   The paper's text's A-SILfD (one hidden layer of 256, raw λ term, best-K eviction of B_e, no random start
   steps, no policy delay, linear λ), expert demos, 500k online steps, 10 evaluation episodes every 2000 steps
   (the authors' code's cadence; the paper states none), float32; run in chunks of whole trials and committed
-  trial by trial (`evidence/README.md`). Finished trials only: a seed still training is named in the last
-  column and counts in no number. Surpass step: the step after which the trailing mean of 5 evaluations stays
-  above the basic reward to the end (`reports.table1`, Table 1's rule), of the seed-mean curve, then of each
-  seed's own; evaluated performance: the last evaluation's return ÷ the basic reward.
+  trial by trial (`evidence/README.md`). Finished trials only: a seed that has not finished is named in the
+  last column with where it stands, and counts in no number. Surpass step (`reports.table1`, Table 1's rule):
+  the first evaluation step from which the trailing mean of 5 evaluations stays strictly above the basic
+  reward to the end, "No" if it ends at or below it; of the seed-mean curve, then of each seed's own.
+  Evaluated performance: the seed-mean return at the last evaluation every finished seed reached ÷ the basic
+  reward, then each seed's last evaluation ÷ the basic reward (the two agree when every seed ended at the
+  budget).

@@ -14,39 +14,37 @@ from pathlib import Path
 
 from reports.studies import authors, methods, precision, sweeps, switch, table1_column
 from reports.studies.data import Evidence
-from reports.studies.study import Study, find_studies
+from reports.studies.study import Schema, Study, find_studies
 
 
 @dataclass(frozen=True)
 class Kind:
     render: Callable[[Study, Evidence], list[str] | None]
     """the section's lines below its heading; None when there is nothing to show yet"""
-    options: frozenset[str]
-    """the ``study.yaml`` keys it reads beyond the common ones"""
+    schema: Schema
+    """the ``study.yaml`` keys it reads beyond the common ones, and which common ones it needs"""
     summary: Callable[[Study, Evidence], list[str]] | None = None
     """its lines of RESULTS.md's summary, if it has any"""
     describes: str = ""
-    reads_runs: bool = True
-    """whether it reads the study's ``runs`` (else only the sources its options name)"""
 
 
 KINDS: dict[str, Kind] = {
-    "authors_code": Kind(authors.render, authors.OPTIONS, authors.summary,
-                         "ours against runs of the paper authors' code, per window", reads_runs=False),
-    "switch": Kind(switch.render, switch.OPTIONS, None, "one switch against the same seed without it"),
-    "precision": Kind(precision.render, precision.OPTIONS, None, "bf16 against fp32, per task"),
-    "methods": Kind(methods.render, methods.OPTIONS, methods.summary, "every method beside A-SILfD on one task"),
-    "sweep": Kind(sweeps.render_sweep, sweeps.SWEEP_OPTIONS, sweeps.summary_sweep,
+    "authors_code": Kind(authors.render, authors.SCHEMA, authors.summary,
+                         "ours against runs of the paper authors' code, per window"),
+    "switch": Kind(switch.render, switch.SCHEMA, None, "one switch against the same seed without it"),
+    "precision": Kind(precision.render, precision.SCHEMA, None, "bf16 against fp32, per task"),
+    "methods": Kind(methods.render, methods.SCHEMA, methods.summary, "every method beside A-SILfD on one task"),
+    "sweep": Kind(sweeps.render_sweep, sweeps.SWEEP_SCHEMA, sweeps.summary_sweep,
                   "a sweep's methods per task: checkpoints, Table 1's surpass steps, the ranking's orderings"),
-    "reruns": Kind(sweeps.render_reruns, sweeps.RERUNS_OPTIONS, None,
+    "reruns": Kind(sweeps.render_reruns, sweeps.RERUNS_SCHEMA, None,
                    "a sweep's trials rerun in another precision, under their trials"),
-    "sweep_windows": Kind(sweeps.render_windows, sweeps.WINDOWS_OPTIONS, sweeps.summary_windows,
+    "sweep_windows": Kind(sweeps.render_windows, sweeps.WINDOWS_SCHEMA, sweeps.summary_windows,
                           "a sweep against another's trials, per window of steps"),
-    "table1": Kind(table1_column.render, table1_column.OPTIONS, table1_column.summary,
+    "table1": Kind(table1_column.render, table1_column.SCHEMA, table1_column.summary,
                    "one method's Table 1 column per task: surpass steps and evaluated performance, per seed"),
 }
 
 
 def find(root: Path) -> list[Study]:
     """Every study declared under ``root``, in order."""
-    return find_studies(root, {name: kind.options for name, kind in KINDS.items()})
+    return find_studies(root, {name: kind.schema for name, kind in KINDS.items()})

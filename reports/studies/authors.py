@@ -3,8 +3,9 @@
 Options: ``ours`` (a source of our runs) and ``theirs`` (folders of CSVs of their code, each with
 ``described``: how the prose names them). Per window, each run's mean evaluation return, the
 groups' means with Welch's 95% t-interval of their difference, a two-sided Mann-Whitney U test and
-P(ours > theirs); again without their hand-noted runs where there are any. Prose values:
-``{seeds}`` (ours), ``{theirs}`` (their runs, as described), ``{their_runs}``, ``{their_seeds}``.
+P(ours > theirs); again without their hand-noted runs where there are any. Prose values: in
+``text``, ``{seeds}`` (ours) and ``{theirs}`` (their runs, as described); in ``notes``,
+``{their_runs}`` and ``{their_seeds}`` (how many). ``described``: ``{n}`` and ``{runs}``.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from reports.studies.data import Evidence
-from reports.studies.study import Study
+from reports.studies.study import Option, Schema, Study, fill, source_check, source_list
 from reports.studies.tables import (
     GRID,
     ORDERING_P,
@@ -24,15 +25,16 @@ from reports.studies.tables import (
     window_comparisons,
 )
 
-OPTIONS = frozenset({"ours", "theirs"})
+SCHEMA = Schema({"ours": Option(source_check()), "theirs": Option(source_list(described=True))},
+                reads_runs=False, needs_windows=True)
 
 
 def ours(study: Study, evidence: Evidence) -> pd.DataFrame:
-    return evidence.select(study.source("ours"), study)
+    return evidence.select(study.source("ours"), study, "ours")
 
 
 def theirs(study: Study, evidence: Evidence) -> pd.DataFrame:
-    return evidence.reference([source.folder for source in study.sources("theirs")])
+    return evidence.reference([source.folder for source in study.sources("theirs")], study)
 
 
 def fully_logged(reference: pd.DataFrame) -> pd.DataFrame:
@@ -51,7 +53,8 @@ def theirs_text(study: Study, reference: pd.DataFrame) -> str:
     for source in study.sources("theirs"):
         names = sorted(set(reference.loc[reference["origin"].str.startswith(f"{source.folder}/"), "run"]))
         if names:
-            parts.append(source.described.format(n=len(names), runs=", ".join(names)))
+            parts.append(fill(source.described, f"{study.path}: theirs: described:", n=len(names),
+                              runs=", ".join(names)))
     return " and ".join(parts)
 
 
@@ -73,7 +76,8 @@ def render(study: Study, evidence: Evidence) -> list[str]:
             *comparison_table([("ours", mine), ("authors", reference)], study.windows), "",
             *hand_noted_block(mine, reference, study),
             *curve_table([("ours", mine), ("authors", reference)]), "",
-            study.prose("notes", their_runs=reference["run"].nunique(), their_seeds=reference["seed"].nunique()), ""]
+            *([study.prose("notes", their_runs=reference["run"].nunique(), their_seeds=reference["seed"].nunique()), ""]
+              if study.notes else [])]
 
 
 def summary(study: Study, evidence: Evidence) -> list[str]:
@@ -92,7 +96,8 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
             parts.append(f"{fmt(c['mean_a'])} against {fmt(c['mean_b'])} over {window(lo, hi)} (difference "
                          f"{fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}], p {c['p_mannwhitney']:.2f})")
         if parts:
-            lines.append(f"- **Our A-SILfD against the authors' code** (Hopper-v5, 30k, {mine['run'].nunique()} runs "
+            lines.append(f"- **Our A-SILfD against the authors' code** ({', '.join(sorted(mine['task'].unique()))}, "
+                         f"{int(mine['budget'].max()) // 1000}k, {mine['run'].nunique()} runs "
                          f"against their {their['run'].nunique()}{which}): ours averages " + "; ".join(parts) + ". "
                          + (f"Beyond noise (an interval excluding 0 and a rank test at p ≤ {ORDERING_P}): ours "
                             + ", ".join(beyond) + "."

@@ -25,6 +25,8 @@ OPTIONAL_COLUMNS = {"pretrained": PRETRAINED, "insertions": "buffer/insertions",
 """metrics a run may log (nan where it does not): A-SILfD's B_e admissions so far and its size"""
 RUN_COLUMNS = ["run", "source", "algo", "task", "method", "demos", "seed", "precision", "hidden", "budget",
                "compiled", "step", "return", *OPTIONAL_COLUMNS]
+AUTHORS_COLUMNS = ("run", "seed", "step", "eval_return")
+"""the columns of a CSV of runs of the authors' code"""
 AUTHORS_CODE = {"algo": "asilfd", "task": "Hopper-v5", "demos": "expert", "precision": "fp32", "hidden": "256×256"}
 """what every run of the authors' code in the evidence is: their shipped Hopper configuration, on
 the paper's expert file, in float32 (the reference README's provenance)"""
@@ -60,15 +62,14 @@ def load_runs(folder: Path) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=RUN_COLUMNS)
 
 
-def select(frame: pd.DataFrame, where: dict, study: Study | None = None) -> pd.DataFrame:
-    """The rows whose columns hold the values ``where`` names (a list: any of them)."""
+def select(frame: pd.DataFrame, where: dict, study: Study, key: str) -> pd.DataFrame:
+    """The rows whose columns hold the values ``where`` names (a list: any of them); ``key`` says
+    where the study declared it, for the message about a column that does not exist."""
     keep = pd.Series(True, index=frame.index)
     for column, allowed in where.items():
         if column not in frame.columns:
-            problem = f"where: no column {column!r} (columns: {', '.join(map(str, frame.columns))})"
-            raise study.error("where", problem) if study else HarnessError(problem)
-        values = allowed if isinstance(allowed, list) else [allowed]
-        keep &= frame[column].isin(values)
+            raise study.error(f"{key}: where", f"no column {column!r} (columns: {', '.join(map(str, frame.columns))})")
+        keep &= frame[column].isin(allowed if isinstance(allowed, list) else [allowed])
     return frame[keep]
 
 
@@ -85,12 +86,12 @@ class Evidence:
             self._runs[folder] = load_runs(self.root / folder)
         return self._runs[folder]
 
-    def select(self, source: Source, study: Study | None = None) -> pd.DataFrame:
-        chosen = select(self.runs(source.folder), source.where, study)
+    def select(self, source: Source, study: Study, key: str) -> pd.DataFrame:
+        chosen = select(self.runs(source.folder), source.where, study, key)
         return chosen.assign(method=source.method) if source.method else chosen
 
-    def gather(self, sources: Sequence[Source], study: Study | None = None) -> pd.DataFrame:
-        frames = [self.select(s, study) for s in sources]
+    def gather(self, sources: Sequence[Source], study: Study, key: str = "runs") -> pd.DataFrame:
+        frames = [self.select(s, study, f"{key}[{i}]") for i, s in enumerate(sources)]
         frames = [f for f in frames if not f.empty] or frames[:1]
         return pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
 
@@ -104,13 +105,18 @@ class Evidence:
                 self._sweeps[folder] = None  # committed but no evaluation yet
         return self._sweeps[folder]
 
-    def reference(self, folders: Sequence[str]) -> pd.DataFrame:
+    def reference(self, folders: Sequence[str], study: Study) -> pd.DataFrame:
         """Runs of the authors' code: every CSV in ``folders``, each row's file in ``origin``."""
         files = [f for folder in folders for f in sorted((self.root / folder).glob("*.csv"))]
+        if not files:
+            raise study.error("theirs", f"no CSV of runs in {', '.join(folders)}")
         frames = [pd.read_csv(f).assign(origin=f.relative_to(self.root).as_posix()) for f in files]
+        missing = [str(f) for f, frame in zip(files, frames) if not set(AUTHORS_COLUMNS) <= set(frame)]
+        if missing:
+            raise study.error("theirs", f"{missing[0]}: expected the columns {', '.join(AUTHORS_COLUMNS)}")
         names = [set(frame["run"]) for frame in frames]
         if sum(map(len, names)) != len(set().union(*names)):
-            raise ValueError(f"two of {[str(f) for f in files]} name the same run")
+            raise study.error("theirs", f"two of {[str(f) for f in files]} name the same run")
         ref = pd.concat(frames, ignore_index=True)
         return pd.DataFrame({"run": ref["run"], "source": "authors", **AUTHORS_CODE, "seed": ref["seed"],
                              "budget": ref.groupby("run")["step"].transform("max"),

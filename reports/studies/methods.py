@@ -10,8 +10,9 @@ from __future__ import annotations
 import pandas as pd
 
 from harness.core.tasks import TASKS
+from harness.trial.registry import ALGORITHMS
 from reports.studies.data import Evidence
-from reports.studies.study import Study
+from reports.studies.study import Option, Schema, Study, is_task, source_check
 from reports.studies.tables import (
     SMALL_SAMPLE_NOTE,
     Ordering,
@@ -23,7 +24,7 @@ from reports.studies.tables import (
     window_means,
 )
 
-OPTIONS = frozenset({"beside", "task"})
+SCHEMA = Schema({"beside": Option(source_check(method=True)), "task": Option(is_task)}, needs_windows=True)
 
 
 def methods_frame(study: Study, evidence: Evidence) -> pd.DataFrame:
@@ -31,11 +32,11 @@ def methods_frame(study: Study, evidence: Evidence) -> pd.DataFrame:
     methods = evidence.gather(study.runs, study)
     if methods.empty:
         return methods
-    return pd.concat([evidence.select(study.source("beside"), study), methods], ignore_index=True)
+    return pd.concat([evidence.select(study.source("beside"), study, "beside"), methods], ignore_index=True)
 
 
 def render(study: Study, evidence: Evidence) -> list[str]:
-    frame, task = methods_frame(study, evidence), study.option("task", str)
+    frame, task = methods_frame(study, evidence), study.option("task")
     if frame.empty:
         return [study.prose(), "", f"Not run yet: no finished run in `evidence/{study.folder}/`.", ""]
     first = study.source("beside").method
@@ -62,7 +63,7 @@ def render(study: Study, evidence: Evidence) -> list[str]:
 
 def summary(study: Study, evidence: Evidence) -> list[str]:
     """Whether the first method is above every other, as the paper's Figure 4 has it."""
-    frame, task = methods_frame(study, evidence), study.option("task", str)
+    frame, task = methods_frame(study, evidence), study.option("task")
     first = study.source("beside").method
     last = study.windows[-1]
     scores = {m: normalised_scores(f, task, last)[0] for m, f in frame.groupby("method")} if len(frame) else {}
@@ -72,8 +73,11 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
     groups = {v: [f"{o.b} ({o.scores_b.mean():.3f})" if o.ran else o.b for o in orderings if o.verdict == v]
               for v in ("holds", "reversed", "not resolved", "not run yet")}
     above = [o.b for o in orderings if o.ran and o.scores_b.mean() > o.scores_a.mean()]
-    return [f"- **Figure 4 at 30k** ({task}, expert demos, normalised return over {window(*last)}; "
-            f"A-SILfD {scores[first].mean():.3f}): the paper has A-SILfD above every method. "
-            + "; ".join(f"A-SILfD > X {v} for {', '.join(names)}" for v, names in groups.items() if names)
-            + "." + (f" Above A-SILfD on average, the opposite of Figure 4 (see the verdicts above for "
+    name = ALGORITHMS[first].label if first in ALGORITHMS else first
+    demos = ", ".join(sorted(frame["demos"].unique()))
+    return [f"- **Figure 4 at {int(frame['budget'].max()) // 1000}k** ({task}, {demos} demos, normalised "
+            f"return over {window(*last)}; {name} {scores[first].mean():.3f}): the paper has {name} above every "
+            "method. "
+            + "; ".join(f"{name} > X {v} for {', '.join(names)}" for v, names in groups.items() if names)
+            + "." + (f" Above {name} on average, the opposite of Figure 4 (see the verdicts above for "
                      f"whether beyond noise): {', '.join(above)}." if above else "")]

@@ -12,10 +12,9 @@ import pandas as pd
 
 from harness.core.tasks import TASKS
 from reports.studies.data import Evidence
-from reports.studies.study import Study
+from reports.studies.study import Option, Schema, Study, Window, task_list
 from reports.studies.tables import (
     SMALL_SAMPLE_NOTE,
-    Window,
     comparison_table,
     curve_table,
     mean_cell,
@@ -24,7 +23,7 @@ from reports.studies.tables import (
     window,
 )
 
-OPTIONS = frozenset({"tasks"})
+SCHEMA = Schema({"tasks": Option(task_list)}, needs_windows=True)
 
 
 def precision_block(runs: pd.DataFrame, task: str, windows: Sequence[Window], level: str) -> list[str]:
@@ -50,6 +49,6 @@ def precision_block(runs: pd.DataFrame, task: str, windows: Sequence[Window], le
 def render(study: Study, evidence: Evidence) -> list[str]:
     runs = evidence.gather(study.runs, study)
     lines = [study.prose(), ""] if study.text else []
-    for task in study.option("tasks", list):
+    for task in study.option("tasks"):
         lines += precision_block(runs, task, study.windows, "#" * (study.level + 1))
     return lines

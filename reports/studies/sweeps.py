@@ -8,11 +8,11 @@
   ``checkpoints``, ``curve_every``.
 - ``reruns``: trials of another sweep (``of``) rerun from their own ``config.yaml`` in another
   precision (run directories), each under its trial: return after pre-training, largest mean Q,
-  final and average normalised return.
+  final and average normalised return. Prose value: ``{folder}`` (the reruns' folder).
 - ``sweep_windows``: a sweep's trials against ``against`` (a source in another sweep: its
   ``where`` filters trials, its ``method`` names them) on one ``task``, per window of
   ``window_size`` steps up to the first sweep's budget. Options: ``name``, ``claim`` (the summary
-  line's subject).
+  line's subject); it needs ``windows_fixed``. Prose value: ``{horizon}`` (the budget, "60k").
 """
 
 from __future__ import annotations
@@ -29,7 +29,21 @@ from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.runs import load_runs as load_run_dirs
 from reports.stats import smallest_p
 from reports.studies.data import Evidence, select
-from reports.studies.study import Study
+from reports.studies.study import (
+    FIXED,
+    Option,
+    Schema,
+    Study,
+    StudyError,
+    is_folder,
+    is_positive_int,
+    is_task,
+    is_text,
+    positive_int_list,
+    ranking_list,
+    source_check,
+    task_list,
+)
 from reports.studies.tables import (
     ORDERING_P,
     Ordering,
@@ -43,10 +57,14 @@ from reports.studies.tables import (
 )
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
-SWEEP_OPTIONS = frozenset({"name", "tasks", "ranking", "thresholds", "checkpoints", "curve_every"})
-RERUNS_OPTIONS = frozenset({"of"})
-WINDOWS_OPTIONS = frozenset({"against", "task", "window_size", "name", "claim"})
-FIXED_TEXT = {"before": "every window was fixed before these runs", "after": "no window was fixed before these runs"}
+SWEEP_SCHEMA = Schema({"name": Option(is_text), "tasks": Option(task_list), "ranking": Option(ranking_list),
+                       "thresholds": Option(positive_int_list), "checkpoints": Option(positive_int_list),
+                       "curve_every": Option(is_positive_int)}, reads_runs=False)
+RERUNS_SCHEMA = Schema({"of": Option(is_folder)}, reads_runs=False)
+WINDOWS_SCHEMA = Schema({"against": Option(source_check(method=True)), "task": Option(is_task),
+                         "window_size": Option(is_positive_int), "name": Option(is_text), "claim": Option(is_text)},
+                        reads_runs=False, needs_fixed=True)
+FIXED_TEXT = dict(zip(FIXED, ("every window was fixed before these runs", "no window was fixed before these runs")))
 DEFAULT_GAMMA = 0.99
 """the discount of every method here, for a trial whose config does not record one"""
 
@@ -64,8 +82,9 @@ def finished(results: SweepResults) -> pd.DataFrame:
 # ---------------------------------------------------------------------- kind ``sweep``
 def ranking_pairs(study: Study) -> list[tuple[str, str]]:
     """Each step of the ranking, and its two ends: the best method against the last."""
-    ranking = study.option("ranking", list)
-    return [*zip(ranking[:-1], ranking[1:]), (ranking[0], ranking[-1])]
+    best_first = study.option("ranking")
+    ends = [(best_first[0], best_first[-1])] if len(best_first) > 2 else []
+    return [*zip(best_first[:-1], best_first[1:]), *ends]
 
 
 def orderings(study: Study, scores: pd.DataFrame) -> list[Ordering]:
@@ -143,9 +162,9 @@ def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
     done = finished(mine)
     if done.empty:
         return [f"{level} {task}", "", "No finished trial yet.", ""]
-    checkpoints, thresholds = study.option("checkpoints", list), study.option("thresholds", list)
+    checkpoints, thresholds = study.option("checkpoints"), study.option("thresholds")
     curves = stats.run_curves(mine)
-    methods = ordered(done["method"].unique(), tuple(study.option("ranking", list)))
+    methods = ordered(done["method"].unique(), tuple(study.option("ranking")))
     basic = TASKS[task].basic_reward
     gamma = float(done["params"].iloc[0].get("gamma", DEFAULT_GAMMA))
     head = " | ".join(f"{c // 1000}k: mean [95% t] (per seed)" for c in checkpoints)
@@ -173,7 +192,7 @@ def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
         cells += [surpass_cell(mine.evals, ids, t) for t in thresholds]
         pretrained, peak_q = (" / ".join(fmt(v) for v in runs[c]) for c in ("pretrained_return", "largest_q_mean"))
         lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
-    tasks = study.option("tasks", list)
+    tasks = study.option("tasks")
     lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
               "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "
               f"\"holds\" when the interval is above 0.5 and a one-sided Mann-Whitney test gives p ≤ {ORDERING_P} "
@@ -190,7 +209,7 @@ def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
         lines.append(f"| {o.a} > {o.b} | {len(o.scores_a)} / {len(o.scores_b)} | {o.scores_a.mean():.3f} | "
                      f"{o.scores_b.mean():.3f} | {p:.2f} [{lo:.2f}, {hi:.2f}] | {o.p_greater:.2f} | "
                      f"{smallest_p(len(o.scores_a), len(o.scores_b)):.2f} | {o.verdict} |")
-    every = study.option("curve_every", int)
+    every = study.option("curve_every")
     table = stats.curve_table(mine)
     table = table[table["x"] % every == 0]
     if not table.empty:
@@ -213,8 +232,8 @@ def render_sweep(study: Study, evidence: Evidence) -> list[str] | None:
     if results is None:  # the section still says what the sweep is
         return [study.prose(), "", study.when_empty, ""] if study.when_empty else None
     lines = [study.prose(), "", *precision_note(results), *provenance_note(results),
-             *committed_report_block(results, study.option("name", str))]
-    for task in study.option("tasks", list):
+             *committed_report_block(results, study.option("name"))]
+    for task in study.option("tasks"):
         lines += task_block(study, results, task)
     return lines
 
@@ -225,14 +244,14 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
     if results is None:
         return []
     lines = []
-    for task in study.option("tasks", list):
+    for task in study.option("tasks"):
         mine = for_task(results, task)
         done = finished(mine)
         if done.empty:
             continue
         budget = int(done["steps"].max())
         claims = []
-        for method in ordered(done["method"].unique(), tuple(study.option("ranking", list))):
+        for method in ordered(done["method"].unique(), tuple(study.option("ranking"))):
             ids = done.loc[done["method"] == method, "trial_id"]
             curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
             ours_step = surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), TASKS[task].basic_reward)
@@ -247,7 +266,7 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
             claims.append(f"{method} ({runs_text(len(ids))}): paper {paper}, ours {ours_text}"
                           + ("" if checkable or ours_step is not None else " (the paper's step is beyond the budget)"))
         verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in orderings(study, stats.run_scores(mine)))
-        lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** ({study.option('name', str)}; surpassing the "
+        lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** ({study.option('name')}; surpassing the "
                      f"basic reward {TASKS[task].basic_reward:g}; ours: the seed mean, then each seed's own curve, "
                      "No = never): " + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
     return lines
@@ -257,7 +276,7 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
 def render_reruns(study: Study, evidence: Evidence) -> list[str] | None:
     """Trials rerun from their own ``config.yaml`` in another precision (same seed), each beside
     its trial: what the precision did to the critics and to the return."""
-    sweep = evidence.sweep(study.option("of", str))
+    sweep = evidence.sweep(study.option("of"))
     folder = evidence.root / study.folder
     run_dirs = sorted(c.parent for c in folder.rglob(CONFIG_FILE)) if folder.is_dir() else []
     if sweep is None or not run_dirs:
@@ -270,7 +289,7 @@ def render_reruns(study: Study, evidence: Evidence) -> list[str] | None:
         return None
     clash = sorted(set(reruns.trials["trial_id"]) & set(sweep.trials["trial_id"]))
     if clash:
-        raise ValueError(f"{folder}: rerun {clash[0]!r} has its trial's name; name it by its precision")
+        raise StudyError(f"{folder}: rerun {clash[0]!r} has its trial's name; name it by its precision")
     scores = pd.concat([stats.run_scores(sweep), stats.run_scores(reruns)]).set_index("trial_id")
     trials = pd.concat([sweep.trials, reruns.trials]).set_index("trial_id")
     lines = [study.prose(folder=folder.as_posix()), "",
@@ -290,24 +309,24 @@ def render_reruns(study: Study, evidence: Evidence) -> list[str] | None:
 def window_groups(study: Study, evidence: Evidence) -> tuple[int, list[tuple[str, pd.DataFrame]]] | None:
     """The sweep's budget, and the evaluations of the finished trials on the task: ``against``'s
     (where its sweep has any) and the sweep's own; None while the sweep has no finished trial."""
-    results, task = evidence.sweep(study.folder), study.option("task", str)
+    results, task = evidence.sweep(study.folder), study.option("task")
     if results is None or finished(results).empty:
         return None
     own = for_task(results, task)
     own_done = finished(own)
-    groups = [(study.option("name", str), own.evals[own.evals["trial_id"].isin(own_done["trial_id"])])]
+    groups = [(study.option("name"), own.evals[own.evals["trial_id"].isin(own_done["trial_id"])])]
     against = study.source("against")
     other = evidence.sweep(against.folder)
     if other is not None:
         theirs = for_task(other, task)
-        done = select(finished(theirs), against.where, study)
+        done = select(finished(theirs), against.where, study, "against")
         evals = theirs.evals[theirs.evals["trial_id"].isin(done["trial_id"])]
-        groups.insert(0, (against.method or against.folder, evals))
+        groups.insert(0, (against.method, evals))
     return (int(own_done["steps"].min()) if len(own_done) else 0), groups
 
 
 def windows_of(study: Study, horizon: int) -> list[tuple[int, int]]:
-    size = study.option("window_size", int)
+    size = study.option("window_size")
     return [(lo, min(lo + size, horizon)) for lo in range(0, horizon, size)]
 
 
@@ -344,9 +363,7 @@ def summary_windows(study: Study, evidence: Evidence) -> list[str]:
                          f"({runs_text(len(b))}), p {o.p_greater:.2f}: {o.verdict}")
     if not parts:
         return []
-    if study.windows_fixed not in FIXED_TEXT:
-        raise study.error("windows_fixed", "say whether the windows were fixed 'before' or 'after' the data was seen")
     fixed = FIXED_TEXT[study.windows_fixed]
     note = f", and {study.windows_note}" if study.windows_note else ""
-    return [f"- **{study.option('claim', str)}** ({study.option('task', str)}, {a_name} > {b_name}, "
+    return [f"- **{study.option('claim')}** ({study.option('task')}, {a_name} > {b_name}, "
             f"mean evaluation return per window; {fixed}{note}): " + "; ".join(parts) + "."]

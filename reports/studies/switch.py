@@ -15,10 +15,8 @@ from collections.abc import Callable
 import pandas as pd
 
 from reports.studies.data import Evidence
-from reports.studies.study import Study
+from reports.studies.study import Option, Schema, Study, distinct_list, is_flag, is_text, one_of, source_check
 from reports.studies.tables import Extra, fmt, paired_block
-
-OPTIONS = frozenset({"against", "name", "baseline", "columns", "by_task"})
 
 
 def first_admissions(runs: pd.DataFrame) -> pd.Series:
@@ -55,21 +53,20 @@ def experience_buffer_sizes(default: pd.DataFrame, name: str, baseline: str) -> 
 COLUMNS: dict[str, Callable[[pd.DataFrame, str, str], Extra]] = {
     "first_admission": first_admission, "experience_buffer_sizes": experience_buffer_sizes}
 """the extra columns a switch study may ask for, each made from the runs without the switch"""
+SCHEMA = Schema({"against": Option(source_check()), "name": Option(is_text), "baseline": Option(is_text, "default"),
+                 "columns": Option(distinct_list(one_of(tuple(COLUMNS))), []), "by_task": Option(is_flag, False)},
+                needs_windows=True)
 
 
 def render(study: Study, evidence: Evidence) -> list[str]:
-    switched, default = evidence.gather(study.runs, study), evidence.select(study.source("against"), study)
-    name, baseline = study.option("name", str), study.option("baseline", str, "default")
-    columns = study.option("columns", list, [])
-    unknown = [c for c in columns if c not in COLUMNS]
-    if unknown:
-        raise study.error("columns", f"unknown column {unknown[0]!r} (known: {', '.join(COLUMNS)})")
-    extra = [COLUMNS[c](default, name, baseline) for c in columns]
+    switched, default = evidence.gather(study.runs, study), evidence.select(study.source("against"), study, "against")
+    name, baseline = study.option("name"), study.option("baseline")
+    extra = [COLUMNS[c](default, name, baseline) for c in study.option("columns")]
     lines = [study.prose(admissions=admissions_text(default, name)), ""]
-    if not study.option("by_task", bool, False):
-        return [*lines, *paired_block(default, switched, name, study.windows[-1], extra, baseline)]
+    if not study.option("by_task"):
+        return [*lines, *paired_block(study, default, switched, name, study.windows[-1], extra, baseline)]
     for task in sorted(switched["task"].unique()):
         lines += [f"{'#' * (study.level + 1)} {task}", "",
-                  *paired_block(default[default["task"] == task], switched[switched["task"] == task], name,
+                  *paired_block(study, default[default["task"] == task], switched[switched["task"] == task], name,
                                 study.windows[-1], extra, baseline)]
     return lines

@@ -23,9 +23,8 @@ from scipy.stats import mannwhitneyu
 from harness.core.tasks import TASKS
 from reports.load import SweepResults
 from reports.stats import probability_of_improvement, t_interval, welch_interval
+from reports.studies.study import Study, StudyError, Window
 
-Window = tuple[int, int]
-"""steps ``lo``–``hi`` (inclusive) over which each run's evaluation returns are averaged"""
 GRID = 2000
 
 SMALL_SAMPLE_NOTE = ("with three runs a percentile bootstrap's interval is about [lowest run, highest run] and covers "
@@ -229,7 +228,7 @@ def first_difference(a: pd.DataFrame, b: pd.DataFrame) -> str:
     return f"{longer['step'].iloc[len(shorter)]:,} (the other run had ended)"
 
 
-def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, last: Window,
+def paired_block(study: Study, default: pd.DataFrame, switched: pd.DataFrame, name: str, last: Window,
                  extra: Sequence[Extra] = (), baseline: str = "default") -> list[str]:
     """One switch against a baseline, seed by seed, on the window ``last``. A seed's two runs are
     identical until the switch first acts, so the pair differs only in what comes after it."""
@@ -242,7 +241,8 @@ def paired_block(default: pd.DataFrame, switched: pd.DataFrame, name: str, last:
     for seed, other in switched.groupby("seed"):
         mine = default[default["seed"] == seed]
         if max(mine["run"].nunique(), other["run"].nunique()) > 1:
-            raise ValueError(f"seed {seed}: more than one run of a kind ({sorted({*mine['run'], *other['run']})})")
+            raise StudyError(f"{study.path}: seed {seed} has more than one run of a kind "
+                             f"({sorted({*mine['run'], *other['run']})}): pair them by hand, or filter with 'where'")
         a, b = window_means(mine, lo, hi), window_means(other, lo, hi)
         if a.empty:
             lines.append(f"| {seed} | " + "– | " * (len(extra) + 1) + f"(no {baseline} run) | {fmt(b.iloc[0])} | – |")
