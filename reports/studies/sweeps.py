@@ -116,7 +116,8 @@ def provenance_note(results: SweepResults) -> list[str]:
                      "CPU (`provenance.json`; the folder's git history tells when each was committed)")
     if done.empty:
         return []
-    return [f"Code version and CPU of the {len(done)} finished trials: " + "; ".join(parts) + ".", ""]
+    return [f"Code version and CPU of the {len(done)} finished trial{'s' * (len(done) != 1)}: " + "; ".join(parts)
+            + ".", ""]
 
 
 def committed_report_block(results: SweepResults, name: str) -> list[str]:

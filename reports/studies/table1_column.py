@@ -19,7 +19,7 @@ from harness.trial.registry import ALGORITHMS
 from reports.load import FINISHED, NOT_STARTED
 from reports.studies.data import Evidence
 from reports.studies.study import Option, Schema, Study, is_text, one_of, seed_list, task_list
-from reports.studies.sweeps import surpass_steps
+from reports.studies.sweeps import provenance_note, surpass_steps
 from reports.studies.tables import for_task
 from reports.table1 import PAPER_TABLE1, format_steps, table1
 
@@ -86,7 +86,8 @@ def per_seed(row: dict, key: str, template: str = "{}") -> str:
 def render(study: Study, evidence: Evidence) -> list[str] | None:
     rows = column(study, evidence)
     seeds = study.option("seeds")
-    lines = [study.prose(), "",
+    results = evidence.sweep(study.folder)
+    lines = [study.prose(), "", *(provenance_note(results) if results is not None else []),
              "| task | seeds finished | surpass the basic reward: seed mean (per seed) | paper | evaluated "
              "performance: seed mean (per seed) | paper | not finished |", "|---|---|---|---|---|---|---|"]
     for row in rows:
