@@ -52,8 +52,8 @@ from reports.studies.tables import (
     mean_cell,
     orderings_note,
     runs_text,
-    trial_window_means,
     window,
+    window_means,
 )
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
@@ -142,9 +142,14 @@ def committed_report_block(results: SweepResults, name: str) -> list[str]:
             f"![Learning curves of the {name}]({folder.as_posix()}/{CURVES_FIGURE}.png)", ""]
 
 
-def surpass_steps(evals: pd.DataFrame, threshold: float) -> str:
+def surpass_of(evals: pd.DataFrame, threshold: float) -> int | None:
+    """Table 1's surpass step of the seed-mean curve of ``evals`` (None: never)."""
     curve = seed_mean_curve(evals)
-    return format_steps(surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), threshold))
+    return surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), threshold)
+
+
+def surpass_steps(evals: pd.DataFrame, threshold: float) -> str:
+    return format_steps(surpass_of(evals, threshold))
 
 
 def surpass_cell(evals: pd.DataFrame, trial_ids: pd.Series, threshold: float) -> str:
@@ -254,8 +259,7 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
         claims = []
         for method in ordered(done["method"].unique(), tuple(study.option("ranking"))):
             ids = done.loc[done["method"] == method, "trial_id"]
-            curve = seed_mean_curve(mine.evals[mine.evals["trial_id"].isin(ids)])
-            ours_step = surpass_step(curve["x"].to_numpy(), curve["mean"].to_numpy(), TASKS[task].basic_reward)
+            ours_step = surpass_of(mine.evals[mine.evals["trial_id"].isin(ids)], TASKS[task].basic_reward)
             in_paper = task in PAPER_TABLE1.get(method, {})
             paper_step = PAPER_TABLE1[method][task][1] if in_paper else None
             paper = ("not in Table 1" if not in_paper else "never" if paper_step is None
@@ -342,7 +346,7 @@ def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
     for lo, hi in windows_of(study, horizon):
         cells = []
         for _, frame in groups:
-            means = trial_window_means(frame, lo, hi)
+            means = window_means(frame, lo, hi, by="trial_id")
             cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
         lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
     return [*lines, ""]
@@ -357,7 +361,7 @@ def summary_windows(study: Study, evidence: Evidence) -> list[str]:
     (b_name, b_evals), (a_name, a_evals) = groups
     parts = []
     for lo, hi in windows_of(study, horizon):
-        b, a = (trial_window_means(evals, lo, hi).to_numpy() for evals in (b_evals, a_evals))
+        b, a = (window_means(evals, lo, hi, by="trial_id").to_numpy() for evals in (b_evals, a_evals))
         if len(a) and len(b):
             o = Ordering(a_name, b_name, a, b)
             parts.append(f"{window(lo, hi)} {fmt(a.mean())} ({runs_text(len(a))}) against {fmt(b.mean())} "

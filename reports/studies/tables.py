@@ -38,16 +38,11 @@ separation does (exact p = 1/20), so a bootstrap interval of a few runs, which c
 
 
 # ---------------------------------------------------------------------- statistics
-def window_means(frame: pd.DataFrame, lo: int, hi: int) -> pd.Series:
-    """Each run's mean evaluation return over steps ``lo``–``hi`` (runs with no point there
-    are left out)."""
+def window_means(frame: pd.DataFrame, lo: int, hi: int, by: str = "run") -> pd.Series:
+    """Each run's mean evaluation return over steps ``lo``–``hi`` (runs with no point there are
+    left out); ``by`` names the column that tells runs apart (``trial_id`` for a sweep's)."""
     inside = frame[frame["step"].between(lo, hi)]
-    return inside.groupby("run")["return"].mean()
-
-
-def trial_window_means(evals: pd.DataFrame, lo: int, hi: int) -> pd.Series:
-    """Each sweep trial's mean evaluation return over steps ``lo``–``hi``."""
-    return evals[evals["step"].between(lo, hi)].groupby("trial_id")["return"].mean()
+    return inside.groupby(by)["return"].mean()
 
 
 def compare(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
