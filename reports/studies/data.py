@@ -80,6 +80,7 @@ class Evidence:
     root: Path
     _runs: dict[str, pd.DataFrame] = field(default_factory=dict)
     _sweeps: dict[str, SweepResults | None] = field(default_factory=dict)
+    _references: dict[tuple[str, ...], pd.DataFrame] = field(default_factory=dict)
 
     def runs(self, folder: str) -> pd.DataFrame:
         if folder not in self._runs:
@@ -107,6 +108,11 @@ class Evidence:
 
     def reference(self, folders: Sequence[str], study: Study) -> pd.DataFrame:
         """Runs of the authors' code: every CSV in ``folders``, each row's file in ``origin``."""
+        if tuple(folders) not in self._references:
+            self._references[tuple(folders)] = self.read_reference(folders, study)
+        return self._references[tuple(folders)]
+
+    def read_reference(self, folders: Sequence[str], study: Study) -> pd.DataFrame:
         files = [f for folder in folders for f in sorted((self.root / folder).glob("*.csv"))]
         if not files:
             raise study.error("theirs", f"no CSV of runs in {', '.join(folders)}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pandas as pd
 
 from harness.core.tasks import TASKS
-from harness.trial.registry import ALGORITHMS
+from reports.load import DEFAULT_VARIANT, method_label
 from reports.studies.data import Evidence
 from reports.studies.study import Option, Schema, Study, is_task, source_check
 from reports.studies.tables import (
@@ -73,7 +73,7 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
     groups = {v: [f"{o.b} ({o.scores_b.mean():.3f})" if o.ran else o.b for o in orderings if o.verdict == v]
               for v in ("holds", "reversed", "not resolved", "not run yet")}
     above = [o.b for o in orderings if o.ran and o.scores_b.mean() > o.scores_a.mean()]
-    name = ALGORITHMS[first].label if first in ALGORITHMS else first
+    name = method_label(first, DEFAULT_VARIANT)
     demos = ", ".join(sorted(frame["demos"].unique()))
     return [f"- **Figure 4 at {int(frame['budget'].max()) // 1000}k** ({task}, {demos} demos, normalised "
             f"return over {window(*last)}; {name} {scores[first].mean():.3f}): the paper has {name} above every "

@@ -15,8 +15,7 @@ from dataclasses import replace
 import pandas as pd
 
 from harness.core.tasks import TASKS
-from harness.trial.registry import ALGORITHMS
-from reports.load import FINISHED, NOT_STARTED
+from reports.load import DEFAULT_VARIANT, FINISHED, NOT_STARTED, method_label
 from reports.studies.data import Evidence
 from reports.studies.study import Option, Schema, Study, is_text, one_of, seed_list, task_list
 from reports.studies.sweeps import provenance_note, surpass_steps
@@ -74,11 +73,6 @@ def column(study: Study, evidence: Evidence) -> list[dict]:
     return rows
 
 
-def label(study: Study) -> str:
-    method = study.option("method")
-    return ALGORITHMS[method].label if method in ALGORITHMS else method
-
-
 def per_seed(row: dict, key: str, template: str = "{}") -> str:
     return " / ".join(template.format(s[key]) for s in row["seeds"])
 
@@ -107,20 +101,20 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
     """Per task with a finished seed: does it surpass the basic reward, when per seed, and its
     evaluated performance beside the paper's; then the tasks still to run."""
     rows, seeds, name = column(study, evidence), study.option("seeds"), study.option("name")
-    lines, waiting = [], [row["task"] for row in rows if not row["seeds"]]
+    label = method_label(study.option("method"), DEFAULT_VARIANT)
+    lines, unstarted = [], [row["task"] for row in rows if not row["seeds"]]
     for row in rows:
         if not row["seeds"]:
             continue
         surpassed = row["mean_step"] != "No"
         lines.append(
-            f"- **Table 1's {label(study)} column, {name}, {row['at_step'] // 1000}k steps** "
+            f"- **Table 1's {label} column, {name}, {row['at_step'] // 1000}k steps** "
             f"({row['task']}, {len(row['seeds'])} of {len(seeds)} seeds finished): "
             + (f"surpasses the basic reward {row['basic']:g} from {row['mean_step']}" if surpassed
                else f"does not stay above the basic reward {row['basic']:g}")
             + f" (per seed {per_seed(row, 'step')}; the paper: {format_steps(row['paper_step'])}); evaluated "
             f"performance {row['mean_performance']:.2f} (per seed {per_seed(row, 'performance', '{:.2f}')}) against "
             f"the paper's {row['paper_performance']:.2f}.")
-    if waiting:
-        lines.append(f"- **Table 1's {label(study)} column, {name}**: no finished seed yet on "
-                     + ", ".join(waiting) + ".")
+    if unstarted:
+        lines.append(f"- **Table 1's {label} column, {name}**: no finished seed yet on " + ", ".join(unstarted) + ".")
     return lines
