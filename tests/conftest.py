@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -44,6 +45,13 @@ def pytest_configure(config: pytest.Config) -> None:
     if option:  # through the environment, so the harness commands and Ray workers the tests start agree
         os.environ[DEMOS_DIR_ENV] = str(Path(option).expanduser().resolve())
     DEMOS_DIR = default_demos_dir()
+    # The signal tests send SIGINT to runs in this process and in its children. A suite started in
+    # the background by a shell without job control (`nohup pytest &`) inherits SIGINT ignored, and
+    # the harness keeps an ignored signal ignored, as Python does, so those runs would never stop.
+    # Ctrl-C reaching a run is what the tests are about: let it reach this process, whose children
+    # then start with the default disposition.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def require_demo_files(demos_dir: Path) -> Path:

@@ -299,6 +299,29 @@ def test_a_signal_during_pre_training_stops_at_once_and_a_second_signal_does_too
     same_run(tmp_path / "twice", tmp_path / "whole")
 
 
+def test_a_run_started_with_sigint_ignored_keeps_ignoring_it(tmp_path, demos_dir):
+    """A run the shell started in the background (SIGINT ignored, so that Ctrl-C at the terminal
+    is not meant for it) trains through a SIGINT to the end, and leaves SIGINT ignored."""
+    run = tiny_run(demos_dir, steps=300)
+    trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "background", progress=False)
+    update = trainer.update
+
+    def update_signalled() -> None:
+        update()
+        if trainer.step == 150:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)  # a handler would run here
+
+    trainer.update = update_signalled
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        trainer.train()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert read_status(tmp_path / "background") == {"status": "finished", "step": 300}
+
+
 @pytest.mark.parametrize("task", ["Hopper-v5", "Walker2d-v5", "HalfCheetah-v5", "Ant-v5"])
 def test_an_episode_in_flight_continues_bit_for_bit_on_every_task(tmp_path, task):
     """The simulator state a stop saves (``Trainer.episode_state``) continues every task's
