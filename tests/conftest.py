@@ -52,6 +52,10 @@ def pytest_configure(config: pytest.Config) -> None:
     # then start with the default disposition.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    # Ray runs its workers at niceness 15 (docs/sweeps.md). Under `pytest -n`, a Ray test's trials
+    # would then wait whenever another test process is busy, and a test of the suite's longest path
+    # would take many times its own time: the tests' clusters run their workers at their own priority.
+    os.environ.setdefault("RAY_worker_niceness", "0")
 
 
 def require_demo_files(demos_dir: Path) -> Path:
