@@ -257,6 +257,21 @@ def test_a_stop_during_an_evaluation_reruns_that_evaluation_on_resume(tmp_path, 
     same_run(tmp_path / "stopped", tmp_path / "whole")
 
 
+def signal_after_update(trainer: Trainer, step: int, *signums: int) -> None:
+    """``trainer`` sends itself each of ``signums`` after its update at ``step``, pausing after
+    each so that a handler runs before the next."""
+    update = trainer.update
+
+    def update_then_signal() -> None:
+        update()
+        if trainer.step == step:
+            for signum in signums:
+                os.kill(os.getpid(), signum)
+                time.sleep(0.5)
+
+    trainer.update = update_then_signal
+
+
 def test_a_signal_during_pre_training_stops_at_once_and_a_second_signal_does_too(tmp_path, demos_dir):
     run = tiny_run(demos_dir, steps=300)
     trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "pre", progress=False)
@@ -278,17 +293,7 @@ def test_a_signal_during_pre_training_stops_at_once_and_a_second_signal_does_too
 
     # Online: the first SIGTERM asks for a stop, a second one before the next step stops at once.
     trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "twice", progress=False)
-    update = trainer.update
-
-    def update_signalled_twice() -> None:
-        update()
-        if trainer.step == 150:
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.5)
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(1)
-
-    trainer.update = update_signalled_twice
+    signal_after_update(trainer, 150, signal.SIGTERM, signal.SIGTERM)
     with pytest.raises(Interrupted) as e:
         trainer.train()
     assert e.value.checkpoint is None and e.value.kept == 0 and e.value.exit_code == 143
@@ -304,15 +309,7 @@ def test_a_run_started_with_sigint_ignored_keeps_ignoring_it(tmp_path, demos_dir
     is not meant for it) trains through a SIGINT to the end, and leaves SIGINT ignored."""
     run = tiny_run(demos_dir, steps=300)
     trainer = Trainer.create(run, dict(TINY_PARAMS), tmp_path / "background", progress=False)
-    update = trainer.update
-
-    def update_signalled() -> None:
-        update()
-        if trainer.step == 150:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.5)  # a handler would run here
-
-    trainer.update = update_signalled
+    signal_after_update(trainer, 150, signal.SIGINT)
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         trainer.train()
