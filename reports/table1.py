@@ -11,7 +11,10 @@ the paper's values of ``PAPER_TABLE1``):
 The smoothing rule, stated once (``SMOOTHING_RULE``, printed under the table): a trailing
 moving average over the last ``SMOOTHING_WINDOW`` evaluations of the seed-mean curve (fewer at
 the start). Trailing, so the smoothed value at a step uses no later evaluation: a curve that
-jumps above the line is credited a few evaluations late, never early.
+jumps above the line is credited a few evaluations late. The step given is that evaluation's grid
+step (``reports.load.grid_step``: the multiple of ``eval_every`` at or below the step it was logged
+at, an evaluation running at the first episode end past each multiple), so it can precede the
+logged step by up to one evaluation interval.
 """
 
 from __future__ import annotations

@@ -193,8 +193,9 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
             "(per seed 2.0k / 2.0k / 2.0k); redq_lfd (3 runs): paper at 240k, ours never (per seed No / No / No) "
             "(the paper's step is beyond the budget);") in summary
     assert "8 orderings are tested here, each at p ≤ 0.05 without a correction" in block
-    assert ("redq (3 runs): paper never, ours never (per seed No / No / No). The paper's orderings: asilfd > "
-            "redq_lfd: holds;") in summary
+    assert ("redq (3 runs): paper never, ours never (per seed No / No / No). The paper's orderings, on each run's "
+            "average normalised return over its evaluations, not on Table 1's steps (8 orderings tested in the "
+            "section, each at p ≤ 0.05 without a correction for testing several): asilfd > redq_lfd: holds;") in summary
     # every 20k window of the paper text's budget, none fixed before the runs; 2 runs against 3: no verdict
     assert "no window was fixed before these runs" in summary
     assert "0k–20k 350 (2 runs) against 3610 (3 runs), p 1.00: not resolved; 20k–40k" in summary
@@ -408,6 +409,7 @@ def test_a_new_study_is_a_folder_with_its_runs_and_a_declaration(tmp_path):
     ("fidelity_paper_text", {"windows_fixed": None}, "windows_fixed: say whether the windows were fixed"),
     ("table1_paper_text", {"seeds": ["10"]}, "seeds: [0]: expected a seed"),
     ("table1_paper_text", {"method": "ppo"}, "method: expected one of"),
+    ("table1_paper_text", {"final_steps": 0}, "final_steps: expected a positive whole number"),
     ("baselines", {"beside": {"from": "check"}}, "beside: method: expected text"),
     ("reference", {"theirs": [{"from": "reference", "described": "{x}"}]}, "theirs: described: its {...} may name"),
     ("reference", {"theirs": [{"from": "nowhere", "described": "runs"}]}, "theirs: no CSV of runs in nowhere"),
@@ -454,12 +456,32 @@ def test_table1s_column_gives_each_finished_seeds_surpass_step_and_performance_b
     text = evidence.render(tmp_path)
     block = text.split("## Table 1's A-SILfD column at 500k steps")[1]
     # seed mean 3500 is not above 3500: "No"; evaluated performance (3675 + 3325) / 2 / 3500 = 1.00
-    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 (1.05 / 0.95) | 1.05 | seed 30: unfinished "
-            "at 40k |") in block
-    assert "| Walker2d-v5 | 0 of 3 | – | 130k | – | 1.43 | seeds 10, 20, 30: none committed |" in block
+    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 (1.05 / 0.95) | 1.05 | 50% (100% / 0%) | "
+            "seed 30: unfinished at 40k |") in block
+    assert "| Walker2d-v5 | 0 of 3 | – | 130k | – | 1.43 | – | seeds 10, 20, 30: none committed |" in block
     assert "9999" not in text
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
     assert ("- **Table 1's A-SILfD column, paper text, 40k steps** (Hopper-v5, 2 of 3 seeds finished): does not "
             "stay above the basic reward 3500 (per seed 2.0k / No; the paper: 180k); evaluated performance 1.00 "
-            "(per seed 1.05 / 0.95) against the paper's 1.05.") in summary
+            "(per seed 1.05 / 0.95) against the paper's 1.05; 50% of its evaluations in the last 100k are above the "
+            "basic reward (per seed 100% / 0%).") in summary
     assert "no finished seed yet on Walker2d-v5, HalfCheetah-v5, Ant-v5." in summary
+
+
+def test_table1s_column_shows_where_a_curve_settled_when_it_surpasses_only_at_the_end(tmp_path):
+    """A curve at 3400 whose last three evaluations are 3700 surpasses 3500 from 38k by Table 1's rule;
+    the share of its last 20k above the line (three of ten evaluations) says it settled below it."""
+    copy_reference(tmp_path)
+    sweep = tmp_path / "table1_paper_text"
+    declaration = sweep / STUDY_FILE
+    declaration.write_text(declaration.read_text().replace("final_steps: 100000", "final_steps: 20000"))
+    write_trial(sweep, "asilfd", 10, 3400.0, steps=40_000, name="s10")
+    metrics = sweep / "trials" / "s10" / "metrics.csv"
+    frame = pd.read_csv(metrics)
+    frame.loc[frame.index[-3:], "eval/return_mean"] = 3700.0
+    frame.to_csv(metrics, index=False)
+    text = evidence.render(tmp_path)
+    assert "| 38k (38k) | 180k | 1.06 (1.06) | 1.05 | 30% (30%) |" in text.split("## Table 1's A-SILfD column")[1]
+    assert ("surpasses the basic reward 3500 from 38k (per seed 38k; the paper: 180k); evaluated performance 1.06 "
+            "(per seed 1.06) against the paper's 1.05; 30% of its evaluations in the last 20k are above the basic "
+            "reward (per seed 30%).") in text

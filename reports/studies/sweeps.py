@@ -250,6 +250,7 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
     if results is None:
         return []
     lines = []
+    tested = len(ranking_pairs(study)) * len(study.option("tasks"))
     for task in study.option("tasks"):
         mine = for_task(results, task)
         done = finished(mine)
@@ -273,7 +274,9 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
         verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in orderings(study, stats.run_scores(mine)))
         lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** ({study.option('name')}; surpassing the "
                      f"basic reward {TASKS[task].basic_reward:g}; ours: the seed mean, then each seed's own curve, "
-                     "No = never): " + "; ".join(claims) + f". The paper's orderings: {verdicts}.")
+                     "No = never): " + "; ".join(claims) + ". The paper's orderings, on each run's average "
+                     f"normalised return over its evaluations, not on Table 1's steps ({tested} orderings tested in "
+                     f"the section, each at p ≤ {ORDERING_P} without a correction for testing several): {verdicts}.")
     return lines
 
 

@@ -2,10 +2,13 @@
 
 Options: ``name`` (the configuration, e.g. "paper text"), ``method`` (its row of the paper's
 Table 1, ``reports.table1.PAPER_TABLE1``), ``tasks`` and ``seeds`` (the design: a seed that has not
-finished is counted as missing, not left out silently). Per task, from the finished trials only:
-Table 1's surpass step (``reports.table1``'s rule) of the seed mean and of each seed, and the
-evaluated performance (the seed mean's last evaluation ÷ the basic reward) and each seed's, beside
-the paper's values.
+finished is counted as missing, not left out silently), ``final_steps`` (the end of a trial).
+Per task, from the finished trials only: Table 1's surpass step (``reports.table1``'s rule) of the
+seed mean and of each seed, the evaluated performance (the seed mean's last evaluation ÷ the basic
+reward) and each seed's, beside the paper's values; and the share of each seed's evaluations over
+its last ``final_steps`` that are above the basic reward. The surpass rule is censored at the end
+of the run: a curve that ends just above the line "surpasses" it from its last dip, however short
+the hold, and the share says whether the curve settled above the line or at it.
 """
 
 from __future__ import annotations
@@ -17,13 +20,13 @@ import pandas as pd
 from harness.core.tasks import TASKS
 from reports.load import DEFAULT_VARIANT, FINISHED, NOT_STARTED, method_label
 from reports.studies.data import Evidence
-from reports.studies.study import Option, Schema, Study, is_text, one_of, seed_list, task_list
+from reports.studies.study import Option, Schema, Study, is_positive_int, is_text, one_of, seed_list, task_list
 from reports.studies.sweeps import provenance_note, surpass_steps
 from reports.studies.tables import for_task
 from reports.table1 import PAPER_TABLE1, format_steps, table1
 
 SCHEMA = Schema({"name": Option(is_text), "method": Option(one_of(tuple(PAPER_TABLE1))), "tasks": Option(task_list),
-                 "seeds": Option(seed_list)}, reads_runs=False)
+                 "seeds": Option(seed_list), "final_steps": Option(is_positive_int)}, reads_runs=False)
 
 
 def waiting(trials: pd.DataFrame, seeds: list[int]) -> str:
@@ -63,12 +66,15 @@ def column(study: Study, evidence: Evidence) -> list[dict]:
         row["waiting"] = waiting(trials, seeds)
         for trial in done.itertuples():
             evals = mine.evals[mine.evals["trial_id"] == trial.trial_id].sort_values("x", kind="stable")
+            final = evals.loc[evals["x"] > evals["x"].iloc[-1] - study.option("final_steps"), "return"]
             row["seeds"].append({"seed": int(trial.seed), "step": surpass_steps(evals, row["basic"]),
-                                 "performance": float(evals["return"].iloc[-1]) / row["basic"]})
+                                 "performance": float(evals["return"].iloc[-1]) / row["basic"],
+                                 "above": float((final > row["basic"]).mean())})
         if len(done):
             cell = table1(replace(mine, trials=done, evals=mine.evals[mine.evals["trial_id"].isin(done["trial_id"])]))
             row.update(mean_step=format_steps(cell["surpass_step"].iloc[0]),
-                       mean_performance=float(cell["performance"].iloc[0]), at_step=int(cell["at_step"].iloc[0]))
+                       mean_performance=float(cell["performance"].iloc[0]), at_step=int(cell["at_step"].iloc[0]),
+                       mean_above=sum(s["above"] for s in row["seeds"]) / len(row["seeds"]))
         rows.append(row)
     return rows
 
@@ -81,19 +87,22 @@ def render(study: Study, evidence: Evidence) -> list[str] | None:
     rows = column(study, evidence)
     seeds = study.option("seeds")
     results = evidence.sweep(study.folder)
+    final = format_steps(study.option("final_steps"))
     lines = [study.prose(), "", *(provenance_note(results) if results is not None else []),
              "| task | seeds finished | surpass the basic reward: seed mean (per seed) | paper | evaluated "
-             "performance: seed mean (per seed) | paper | not finished |", "|---|---|---|---|---|---|---|"]
+             f"performance: seed mean (per seed) | paper | evaluations above the basic reward in the last {final}: "
+             "mean of the seeds (per seed) | not finished |", "|---|---|---|---|---|---|---|---|"]
     for row in rows:
         running = row["waiting"] or "–"
         paper = (format_steps(row["paper_step"]), f"{row['paper_performance']:.2f}")
         if not row["seeds"]:
-            lines.append(f"| {row['task']} | 0 of {len(seeds)} | – | {paper[0]} | – | {paper[1]} | {running} |")
+            lines.append(f"| {row['task']} | 0 of {len(seeds)} | – | {paper[0]} | – | {paper[1]} | – | {running} |")
             continue
         done = ", ".join(str(s["seed"]) for s in row["seeds"])
         lines.append(f"| {row['task']} | {len(row['seeds'])} of {len(seeds)} ({done}) | {row['mean_step']} "
                      f"({per_seed(row, 'step')}) | {paper[0]} | {row['mean_performance']:.2f} "
-                     f"({per_seed(row, 'performance', '{:.2f}')}) | {paper[1]} | {running} |")
+                     f"({per_seed(row, 'performance', '{:.2f}')}) | {paper[1]} | {row['mean_above']:.0%} "
+                     f"({per_seed(row, 'above', '{:.0%}')}) | {running} |")
     return [*lines, ""]
 
 
@@ -114,7 +123,9 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
                else f"does not stay above the basic reward {row['basic']:g}")
             + f" (per seed {per_seed(row, 'step')}; the paper: {format_steps(row['paper_step'])}); evaluated "
             f"performance {row['mean_performance']:.2f} (per seed {per_seed(row, 'performance', '{:.2f}')}) against "
-            f"the paper's {row['paper_performance']:.2f}.")
+            f"the paper's {row['paper_performance']:.2f}; {row['mean_above']:.0%} of its evaluations in the last "
+            f"{format_steps(study.option('final_steps'))} are above the basic reward (per seed "
+            f"{per_seed(row, 'above', '{:.0%}')}).")
     if unstarted:
         lines.append(f"- **Table 1's {label} column, {name}**: no finished seed yet on " + ", ".join(unstarted) + ".")
     return lines
