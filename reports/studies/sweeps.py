@@ -87,6 +87,15 @@ def ranking_pairs(study: Study) -> list[tuple[str, str]]:
     return [*zip(best_first[:-1], best_first[1:]), *ends]
 
 
+ORDERING_SCORE = "each run's average normalised return over its evaluations"
+"""what the orderings of a sweep study compare (``stats.run_scores``' ``average``)"""
+
+
+def orderings_tested(study: Study) -> int:
+    """How many orderings the study's section tests: each of the ranking's, on every task."""
+    return len(ranking_pairs(study)) * len(study.option("tasks"))
+
+
 def orderings(study: Study, scores: pd.DataFrame) -> list[Ordering]:
     return [Ordering(a, b, *(scores.loc[scores["method"] == m, "average"].to_numpy() for m in (a, b)))
             for a, b in ranking_pairs(study)]
@@ -198,13 +207,12 @@ def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
         cells += [surpass_cell(mine.evals, ids, t) for t in thresholds]
         pretrained, peak_q = (" / ".join(fmt(v) for v in runs[c]) for c in ("pretrained_return", "largest_q_mean"))
         lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
-    tasks = study.option("tasks")
-    lines += ["", "The paper's orderings, on each run's average normalised return over its evaluations "
-              "(the area under its curve ÷ the budget): P(A > B) with a 95% bootstrap interval; "
+    lines += ["", f"The paper's orderings, on {ORDERING_SCORE} (the area under its curve ÷ the budget): "
+              "P(A > B) with a 95% bootstrap interval; "
               f"\"holds\" when the interval is above 0.5 and a one-sided Mann-Whitney test gives p ≤ {ORDERING_P} "
               "(with 3 runs a side: only when every run of A beats every run of B), \"reversed\" the same the "
               "other way, else \"not resolved\".", "",
-              orderings_note(len(ranking_pairs(study)) * len(tasks)), "",
+              orderings_note(orderings_tested(study)), "",
               "| ordering | runs A / B | mean A | mean B | P(A > B) [95% CI] | p (A > B) | smallest p | verdict |",
               "|---|---|---|---|---|---|---|---|"]
     for o in orderings(study, stats.run_scores(mine)):
@@ -250,7 +258,6 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
     if results is None:
         return []
     lines = []
-    tested = len(ranking_pairs(study)) * len(study.option("tasks"))
     for task in study.option("tasks"):
         mine = for_task(results, task)
         done = finished(mine)
@@ -274,9 +281,9 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
         verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in orderings(study, stats.run_scores(mine)))
         lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** ({study.option('name')}; surpassing the "
                      f"basic reward {TASKS[task].basic_reward:g}; ours: the seed mean, then each seed's own curve, "
-                     "No = never): " + "; ".join(claims) + ". The paper's orderings, on each run's average "
-                     f"normalised return over its evaluations, not on Table 1's steps ({tested} orderings tested in "
-                     f"the section, each at p ≤ {ORDERING_P} without a correction for testing several): {verdicts}.")
+                     "No = never): " + "; ".join(claims) + f". The paper's orderings, on {ORDERING_SCORE}, not on "
+                     f"Table 1's steps ({orderings_tested(study)} orderings tested in the section, each at p ≤ "
+                     f"{ORDERING_P} without a correction for testing several): {verdicts}.")
     return lines
 
 
