@@ -21,7 +21,7 @@ import time
 import torch
 from trial_time import CONFIGS  # benchmarks/ is on the path when this runs as a script
 
-from harness.core.provenance import cpu_model
+from harness.core.provenance import cpu_name
 from harness.core.tasks import get_task
 from harness.trial.envs import make_env, run_episode, run_episodes
 from harness.trial.registry import get_algo
@@ -58,7 +58,7 @@ def main() -> None:
         start = time.perf_counter()
         together()
         rows.append((repeat, alone, time.perf_counter() - start, steps))
-    print(f"CPU: {cpu_model()}; torch {torch.__version__}, {args.threads} thread(s); {args.task}, {args.config}, "
+    print(f"CPU: {cpu_name()}; torch {torch.__version__}, {args.threads} thread(s); {args.task}, {args.config}, "
           f"{args.episodes} episodes per evaluation\n")
     print("| repeat | one at a time s | ms per episode step | together s | ms per episode step | ratio |")
     print("|---|---|---|---|---|---|")

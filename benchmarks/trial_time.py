@@ -113,8 +113,8 @@ def main() -> None:
 
     import torch
 
-    from harness.core.provenance import cpu_model
-    print(f"CPU: {cpu_model()}; torch {torch.__version__}; {args.config}, {args.task}, {args.precision}, "
+    from harness.core.provenance import cpu_name
+    print(f"CPU: {cpu_name()}; torch {torch.__version__}; {args.config}, {args.task}, {args.precision}, "
           f"{args.threads} thread(s) per trial, {args.concurrent} trial(s) at once, {args.steps} steps, "
           f"{args.eval_episodes} evaluation episodes every {args.eval_every}")
     print("| seed | " + " | ".join(f"{p} s (%)" for p in PARTS)

@@ -218,11 +218,12 @@ def test_each_trials_code_version_and_cpu_are_reported_where_recorded(tmp_path):
     row = results.trials.set_index("trial_id").loc["asilfd-Hopper-v5-expert-s10"]
     segment = json.loads((trials / "asilfd-Hopper-v5-expert-s10" / "provenance.json").read_text())["segments"][0]
     commit = (segment["commit"] or "")[:7] + ("+dirty" if segment["dirty"] else "")
-    assert row["cpu"] == segment["cpu"] and (row["commit"] == commit or segment["commit"] is None)
+    cpu = segment["cpu"] + (f" ({segment['cpu_id']})" if segment["cpu_id"] else "")
+    assert row["cpu"] == cpu and (row["commit"] == commit or segment["commit"] is None)
     text = evidence.render(tmp_path)
     if segment["commit"] is not None:  # a git checkout
-        assert f"Code version and CPU of the 3 finished trials: 1 at `{commit}` on {segment['cpu']}; 2 trained " in text
-        assert f"{commit} on {segment['cpu']}: 1; not recorded" in dict(metadata(results))["trials' code and CPU"]
+        assert f"Code version and CPU of the 3 finished trials: 1 at `{commit}` on {cpu}; 2 trained " in text
+        assert f"{commit} on {cpu}: 1; not recorded" in dict(metadata(results))["trials' code and CPU"]
 
 
 def test_a_fidelity_trial_rerun_in_another_precision_sits_under_its_trial(tmp_path):

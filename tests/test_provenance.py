@@ -27,7 +27,7 @@ def test_a_run_records_its_code_machine_and_precision(tmp_path, demos_dir):
         assert first["commit"] == head.stdout.strip() and isinstance(first["dirty"], bool)
     assert first["from_step"] == 0 and first["precision"] == "fp32" and first["threads"] == 1
     assert first["device"] == "cpu" and first["torch"] == torch.__version__
-    assert set(first["cpu_flags"]) <= cpu_flags() and first["cpu"]
+    assert set(first["cpu_flags"]) <= cpu_flags() and first["cpu"] and first["cpu_id"] == provenance.cpu_id()
 
 
 def test_a_resume_adds_a_segment_from_its_checkpoint(tmp_path, demos_dir):
@@ -53,6 +53,21 @@ def test_summary_shortens_commits_and_marks_a_dirty_tree():
     segments = [{"commit": "a" * 40, "dirty": False}, {"commit": "b" * 40, "dirty": True}, {"commit": None}]
     assert provenance.summary(segments, "commit") == "aaaaaaa + bbbbbbb+dirty"
     assert provenance.summary([], "cpu") == ""
+
+
+def test_a_cpu_is_told_apart_by_its_family_and_model_where_they_are_recorded(tmp_path):
+    # two generations behind one KVM model name, and a run recorded before cpu_id existed
+    segments = [{"cpu": "AMD EPYC"}, {"cpu": "AMD EPYC", "cpu_id": "family 23 model 1"},
+                {"cpu": "AMD EPYC", "cpu_id": "family 25 model 1"}]
+    assert provenance.summary(segments, "cpu") == (
+        "AMD EPYC + AMD EPYC (family 23 model 1) + AMD EPYC (family 25 model 1)")
+    two_cpus = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 1\n" \
+               "model name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 23\nmodel\t\t: 49\n"
+    (tmp_path / "cpuinfo").write_text(two_cpus)
+    assert provenance.cpu_id(tmp_path / "cpuinfo") == "family 25 model 1"  # the first CPU's
+    (tmp_path / "cpuinfo").write_text("processor\t: 0\nCPU implementer\t: 0x41\nCPU part\t: 0xd0c\n")
+    assert provenance.cpu_id(tmp_path / "cpuinfo") is None  # an ARM CPU names itself otherwise
+    assert provenance.cpu_id(tmp_path / "absent") is None
 
 
 def test_a_run_made_before_provenance_has_none_and_a_corrupt_file_is_named(tmp_path):

@@ -5,13 +5,15 @@ machine, or after a code change, says which of its steps ran where:
 
     {"segments": [{"from_step": 0, "started": "2026-12-18T10:40:00+00:00",
                    "commit": "db9e6a7…", "dirty": false, "cpu": "AMD EPYC",
-                   "cpu_flags": ["avx2"], "cores": 2, "threads": 1, "device": "cpu",
+                   "cpu_id": "family 25 model 1", "cpu_flags": ["avx2"], "cores": 2, "threads": 1, "device": "cpu",
                    "precision": "fp32", "torch": "2.13.0+cpu", "numpy": "2.3.1",
                    "python": "3.11.7"}, ...]}
 
 ``commit`` is the git commit of the harness's source tree (None where it is not a git
 checkout, e.g. an installed wheel: then ``version`` says which release) and ``dirty`` whether
-tracked files differed from it. ``cpu_flags`` keeps only the flags that change which matrix
+tracked files differed from it. ``cpu_id`` is the CPU's family and model numbers, since a
+virtual machine's model name often hides its generation (a KVM guest reports Zen 1 and Zen 3
+EPYCs alike as "AMD EPYC"). ``cpu_flags`` keeps only the flags that change which matrix
 kernels torch runs (and so the float32 rounding and the bf16 speed).
 """
 
@@ -72,6 +74,29 @@ def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
+def cpu_id(cpuinfo: Path = Path("/proc/cpuinfo")) -> str | None:
+    """The first CPU's family and model numbers, e.g. "family 25 model 1"; None where
+    /proc/cpuinfo does not give them (not Linux, or not x86)."""
+    try:
+        fields = dict(line.partition(":")[::2] for line in cpuinfo.read_text().split("\n\n")[0].splitlines())
+    except OSError:
+        return None
+    fields = {key.strip(): value.strip() for key, value in fields.items()}
+    if not (fields.get("cpu family", "").isdigit() and fields.get("model", "").isdigit()):
+        return None
+    return f"family {fields['cpu family']} model {fields['model']}"
+
+
+def describe_cpu(model: str, identity: str | None) -> str:
+    """A CPU's name for tables: "AMD EPYC (family 25 model 1)", or the model name alone."""
+    return f"{model} ({identity})" if identity else model
+
+
+def cpu_name() -> str:
+    """The local CPU, named as :func:`describe_cpu` does."""
+    return describe_cpu(cpu_model(), cpu_id())
+
+
 @cache
 def machine() -> dict[str, Any]:
     """What this process computes on: CPU, the flags that pick its kernels, library versions."""
@@ -80,6 +105,7 @@ def machine() -> dict[str, Any]:
     flags = cpu_flags()
     return {
         "cpu": cpu_model(),
+        "cpu_id": cpu_id(),
         "cpu_flags": [f for f in KERNEL_FLAGS if f in flags],
         "cores": os.cpu_count(),
         "torch": torch.__version__,
@@ -125,12 +151,15 @@ def record_segment(run_dir: Path, from_step: int, precision: str, threads: int, 
 
 
 def summary(segments: list[dict[str, Any]], field: str) -> str:
-    """One field over a run's segments, e.g. ``"db9e6a7"`` or ``"db9e6a7 + 4265821"``; "" if unrecorded."""
+    """One field over a run's segments, e.g. ``"db9e6a7"`` or ``"db9e6a7 + 4265821"``; "" if unrecorded.
+    A CPU is named with its family and model where the segment records them."""
     values: list[str] = []
     for s in segments:
         value = s.get(field)
         if field == "commit" and isinstance(value, str):
             value = value[:7] + ("+dirty" if s.get("dirty") else "")
+        if field == "cpu" and isinstance(value, str):
+            value = describe_cpu(value, s.get("cpu_id"))
         text = "" if value is None else str(value)
         if text and text not in values:
             values.append(text)
