@@ -456,16 +456,17 @@ def test_table1s_column_gives_each_finished_seeds_surpass_step_and_performance_b
     write_trial(sweep, "redq", 10, 100.0, steps=40_000, name="r10")  # another method: not A-SILfD's column
     text = evidence.render(tmp_path)
     block = text.split("## Table 1's A-SILfD column at 500k steps")[1]
-    # seed mean 3500 is not above 3500: "No"; evaluated performance (3675 + 3325) / 2 / 3500 = 1.00
-    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 (1.05 / 0.95) | 1.05 | 50% (100% / 0%) | "
-            "seed 30: unfinished at 40k |") in block
+    # seed mean 3500 is not above 3500: "No"; evaluated performance (3675 + 3325) / 2 / 3500 = 1.00, its
+    # t-interval 1.00 ± t(0.975, 1 dof) · sd / √2 = 1.00 ± 12.706 · 0.0707 / 1.414 = 1.00 ± 0.635
+    assert ("| Hopper-v5 | 2 of 3 (10, 20) | No (2.0k / No) | 180k | 1.00 [0.36, 1.64] (1.05 / 0.95) | 1.05 | "
+            "50% (100% / 0%) | seed 30: unfinished at 40k |") in block
     assert "| Walker2d-v5 | 0 of 3 | – | 130k | – | 1.43 | – | seeds 10, 20, 30: none committed |" in block
     assert "9999" not in text
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
     assert ("- **Table 1's A-SILfD column, paper text, 40k steps** (Hopper-v5, 2 of 3 seeds finished): does not "
             "stay above the basic reward 3500 (per seed 2.0k / No; the paper: 180k); evaluated performance 1.00 "
-            "(per seed 1.05 / 0.95) against the paper's 1.05; 50% of its evaluations in the last 100k are above the "
-            "basic reward (per seed 100% / 0%).") in summary
+            "(95% t-interval [0.36, 1.64]; per seed 1.05 / 0.95) against the paper's 1.05; 50% of its evaluations "
+            "in the last 100k are above the basic reward (per seed 100% / 0%).") in summary
     assert "no finished seed yet on Walker2d-v5, HalfCheetah-v5, Ant-v5." in summary
 
 

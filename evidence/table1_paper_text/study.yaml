@@ -19,7 +19,8 @@ text: >-
   reward to the end, "No" if it ends at or below it; of the seed-mean curve, then of each seed's own.
   Evaluated performance: the seed-mean return at the last evaluation every finished seed reached ÷ the basic
   reward, then each seed's last evaluation ÷ the basic reward (the two agree when every seed ended at the
-  budget). The surpass rule is censored at the end of the run: a curve that ends just above the line
+  budget); its interval is the 95% Student-t interval of the seeds' own values (n − 1 degrees of freedom, so
+  wide with 3 seeds). The surpass rule is censored at the end of the run: a curve that ends just above the line
   surpasses it from its last dip, however short the hold. So the next column says whether each curve
   settled above the line or at it: the share of each seed's evaluations in its last 100k steps that are
   above the basic reward, and the mean of the seeds (100k was chosen after the first trial was seen).

@@ -5,10 +5,11 @@ Table 1, ``reports.table1.PAPER_TABLE1``), ``tasks`` and ``seeds`` (the design: 
 finished is counted as missing, not left out silently), ``final_steps`` (the end of a trial).
 Per task, from the finished trials only: Table 1's surpass step (``reports.table1``'s rule) of the
 seed mean and of each seed, the evaluated performance (the seed mean's last evaluation ÷ the basic
-reward) and each seed's, beside the paper's values; and the share of each seed's evaluations over
-its last ``final_steps`` that are above the basic reward. The surpass rule is censored at the end
-of the run: a curve that ends just above the line "surpasses" it from its last dip, however short
-the hold, and the share says whether the curve settled above the line or at it.
+reward), the 95% Student-t interval of the seeds' own and each seed's, beside the paper's values;
+and the share of each seed's evaluations over its last ``final_steps`` that are above the basic
+reward. The surpass rule is censored at the end of the run: a curve that ends just above the line
+"surpasses" it from its last dip, however short the hold, and the share says whether the curve
+settled above the line or at it.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import pandas as pd
 
 from harness.core.tasks import TASKS
 from reports.load import DEFAULT_VARIANT, FINISHED, NOT_STARTED, method_label
+from reports.stats import t_interval
 from reports.studies.data import Evidence
 from reports.studies.study import Option, Schema, Study, is_positive_int, is_text, one_of, seed_list, task_list
 from reports.studies.sweeps import provenance_note, surpass_steps
@@ -70,6 +72,8 @@ def column(study: Study, evidence: Evidence) -> list[dict]:
             row["seeds"].append({"seed": int(trial.seed), "step": surpass_steps(evals, row["basic"]),
                                  "performance": float(evals["return"].iloc[-1]) / row["basic"],
                                  "above": float((final > row["basic"]).mean())})
+        if len(row["seeds"]) > 1:
+            row["performance_interval"] = t_interval([s["performance"] for s in row["seeds"]])[1:]
         if len(done):
             cell = table1(replace(mine, trials=done, evals=mine.evals[mine.evals["trial_id"].isin(done["trial_id"])]))
             row.update(mean_step=format_steps(cell["surpass_step"].iloc[0]),
@@ -83,6 +87,12 @@ def per_seed(row: dict, key: str, template: str = "{}") -> str:
     return " / ".join(template.format(s[key]) for s in row["seeds"])
 
 
+def interval(row: dict) -> str:
+    """The 95% t-interval of the seeds' evaluated performance, "[0.36, 1.64]"; "" for one seed."""
+    bounds = row.get("performance_interval")
+    return f"[{bounds[0]:.2f}, {bounds[1]:.2f}]" if bounds else ""
+
+
 def render(study: Study, evidence: Evidence) -> list[str] | None:
     rows = column(study, evidence)
     seeds = study.option("seeds")
@@ -90,8 +100,8 @@ def render(study: Study, evidence: Evidence) -> list[str] | None:
     final = format_steps(study.option("final_steps"))
     lines = [study.prose(), "", *(provenance_note(results) if results is not None else []),
              "| task | seeds finished | surpass the basic reward: seed mean (per seed) | paper | evaluated "
-             f"performance: seed mean (per seed) | paper | evaluations above the basic reward in the last {final}: "
-             "mean of the seeds (per seed) | not finished |", "|---|---|---|---|---|---|---|---|"]
+             "performance: seed mean [95% t-interval] (per seed) | paper | evaluations above the basic reward in the "
+             f"last {final}: mean of the seeds (per seed) | not finished |", "|---|---|---|---|---|---|---|---|"]
     for row in rows:
         running = row["waiting"] or "–"
         paper = (format_steps(row["paper_step"]), f"{row['paper_performance']:.2f}")
@@ -99,9 +109,10 @@ def render(study: Study, evidence: Evidence) -> list[str] | None:
             lines.append(f"| {row['task']} | 0 of {len(seeds)} | – | {paper[0]} | – | {paper[1]} | – | {running} |")
             continue
         done = ", ".join(str(s["seed"]) for s in row["seeds"])
+        performance = " ".join(filter(None, (f"{row['mean_performance']:.2f}", interval(row),
+                                             f"({per_seed(row, 'performance', '{:.2f}')})")))
         lines.append(f"| {row['task']} | {len(row['seeds'])} of {len(seeds)} ({done}) | {row['mean_step']} "
-                     f"({per_seed(row, 'step')}) | {paper[0]} | {row['mean_performance']:.2f} "
-                     f"({per_seed(row, 'performance', '{:.2f}')}) | {paper[1]} | {row['mean_above']:.0%} "
+                     f"({per_seed(row, 'step')}) | {paper[0]} | {performance} | {paper[1]} | {row['mean_above']:.0%} "
                      f"({per_seed(row, 'above', '{:.0%}')}) | {running} |")
     return [*lines, ""]
 
@@ -122,10 +133,11 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
             + (f"surpasses the basic reward {row['basic']:g} from {row['mean_step']}" if surpassed
                else f"does not stay above the basic reward {row['basic']:g}")
             + f" (per seed {per_seed(row, 'step')}; the paper: {format_steps(row['paper_step'])}); evaluated "
-            f"performance {row['mean_performance']:.2f} (per seed {per_seed(row, 'performance', '{:.2f}')}) against "
-            f"the paper's {row['paper_performance']:.2f}; {row['mean_above']:.0%} of its evaluations in the last "
-            f"{format_steps(study.option('final_steps'))} are above the basic reward (per seed "
-            f"{per_seed(row, 'above', '{:.0%}')}).")
+            f"performance {row['mean_performance']:.2f} ("
+            + (f"95% t-interval {interval(row)}; " if interval(row) else "")
+            + f"per seed {per_seed(row, 'performance', '{:.2f}')}) against the paper's {row['paper_performance']:.2f}; "
+            f"{row['mean_above']:.0%} of its evaluations in the last {format_steps(study.option('final_steps'))} "
+            f"are above the basic reward (per seed {per_seed(row, 'above', '{:.0%}')}).")
     if unstarted:
         lines.append(f"- **Table 1's {label} column, {name}**: no finished seed yet on " + ", ".join(unstarted) + ".")
     return lines
