@@ -65,6 +65,7 @@ def test_a_cpu_is_told_apart_by_its_family_and_model_where_they_are_recorded(tmp
                "model name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 23\nmodel\t\t: 49\n"
     (tmp_path / "cpuinfo").write_text(two_cpus)
     assert provenance.cpu_id(tmp_path / "cpuinfo") == "family 25 model 1"  # the first CPU's
+    assert provenance.cpu_model(tmp_path / "cpuinfo") == "AMD EPYC"
     (tmp_path / "cpuinfo").write_text("processor\t: 0\nCPU implementer\t: 0x41\nCPU part\t: 0xd0c\n")
     assert provenance.cpu_id(tmp_path / "cpuinfo") is None  # an ARM CPU names itself otherwise
     assert provenance.cpu_id(tmp_path / "absent") is None

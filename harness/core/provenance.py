@@ -64,24 +64,23 @@ def code_version() -> dict[str, Any]:
     return {"commit": commit, "dirty": bool(changes) if commit else None, "version": version}
 
 
-def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+def _first_cpu(cpuinfo: Path) -> dict[str, str]:
+    """The fields /proc/cpuinfo gives for its first processor ({} where it cannot be read)."""
     try:
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.partition(":")[2].strip()
+        block = cpuinfo.read_text().split("\n\n")[0]
     except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
+        return {}
+    return {key.strip(): value.strip() for key, _, value in (line.partition(":") for line in block.splitlines())}
+
+
+def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    return _first_cpu(cpuinfo).get("model name") or platform.processor() or platform.machine() or "unknown"
 
 
 def cpu_id(cpuinfo: Path = Path("/proc/cpuinfo")) -> str | None:
     """The first CPU's family and model numbers, e.g. "family 25 model 1"; None where
     /proc/cpuinfo does not give them (not Linux, or not x86)."""
-    try:
-        fields = dict(line.partition(":")[::2] for line in cpuinfo.read_text().split("\n\n")[0].splitlines())
-    except OSError:
-        return None
-    fields = {key.strip(): value.strip() for key, value in fields.items()}
+    fields = _first_cpu(cpuinfo)
     if not (fields.get("cpu family", "").isdigit() and fields.get("model", "").isdigit()):
         return None
     return f"family {fields['cpu family']} model {fields['model']}"

@@ -72,8 +72,6 @@ def column(study: Study, evidence: Evidence) -> list[dict]:
             row["seeds"].append({"seed": int(trial.seed), "step": surpass_steps(evals, row["basic"]),
                                  "performance": float(evals["return"].iloc[-1]) / row["basic"],
                                  "above": float((final > row["basic"]).mean())})
-        if len(row["seeds"]) > 1:
-            row["performance_interval"] = t_interval([s["performance"] for s in row["seeds"]])[1:]
         if len(done):
             cell = table1(replace(mine, trials=done, evals=mine.evals[mine.evals["trial_id"].isin(done["trial_id"])]))
             row.update(mean_step=format_steps(cell["surpass_step"].iloc[0]),
@@ -89,8 +87,10 @@ def per_seed(row: dict, key: str, template: str = "{}") -> str:
 
 def interval(row: dict) -> str:
     """The 95% t-interval of the seeds' evaluated performance, "[0.36, 1.64]"; "" for one seed."""
-    bounds = row.get("performance_interval")
-    return f"[{bounds[0]:.2f}, {bounds[1]:.2f}]" if bounds else ""
+    if len(row["seeds"]) < 2:
+        return ""
+    _, low, high = t_interval([s["performance"] for s in row["seeds"]])
+    return f"[{low:.2f}, {high:.2f}]"
 
 
 def render(study: Study, evidence: Evidence) -> list[str] | None:
@@ -126,7 +126,7 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
     for row in rows:
         if not row["seeds"]:
             continue
-        surpassed = row["mean_step"] != "No"
+        surpassed, spread = row["mean_step"] != "No", interval(row)
         lines.append(
             f"- **Table 1's {label} column, {name}, {row['at_step'] // 1000}k steps** "
             f"({row['task']}, {len(row['seeds'])} of {len(seeds)} seeds finished): "
@@ -134,7 +134,7 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
                else f"does not stay above the basic reward {row['basic']:g}")
             + f" (per seed {per_seed(row, 'step')}; the paper: {format_steps(row['paper_step'])}); evaluated "
             f"performance {row['mean_performance']:.2f} ("
-            + (f"95% t-interval {interval(row)}; " if interval(row) else "")
+            + (f"95% t-interval {spread}; " if spread else "")
             + f"per seed {per_seed(row, 'performance', '{:.2f}')}) against the paper's {row['paper_performance']:.2f}; "
             f"{row['mean_above']:.0%} of its evaluations in the last {format_steps(study.option('final_steps'))} "
             f"are above the basic reward (per seed {per_seed(row, 'above', '{:.0%}')}).")
