@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from harness.core.rundir import read_status
+from harness.core.rundir import NOT_DETERMINISTIC, read_status
 from harness.sweep import stop
 from harness.sweep.grid import expand, load_sweep
 from tests.test_sweep import BUDGET, _csv_rows, _mlflow, write_sweep
@@ -73,9 +73,8 @@ def trial_run(client, config: dict):
 
 
 def same_rows(a: Path, b: Path) -> None:
-    strip = ("charts/wall_time", "charts/sps")
-    assert [{k: v for k, v in r.items() if k not in strip} for r in _csv_rows(a)] == [
-        {k: v for k, v in r.items() if k not in strip} for r in _csv_rows(b)]
+    assert [{k: v for k, v in r.items() if k not in NOT_DETERMINISTIC} for r in _csv_rows(a)] == [
+        {k: v for k, v in r.items() if k not in NOT_DETERMINISTIC} for r in _csv_rows(b)]
     actor_a = torch.load(a / "actor.pt", weights_only=True)
     actor_b = torch.load(b / "actor.pt", weights_only=True)
     assert all(torch.equal(actor_a[k], actor_b[k]) for k in actor_a)

@@ -63,10 +63,46 @@ def test_metrics_rows_hold_the_documented_columns(tmp_path, demos_dir):
     for column in ("step", "eval/return_mean", "eval/return_std", "charts/lambda", "buffer/size_e",
                    "buffer/r_min", "buffer/mean_return_e", "buffer/insertions", "buffer/evictions",
                    "buffer/demo_share", "losses/critic", "losses/actor", "losses/q_mean",
-                   "charts/wall_time", "charts/sps"):
+                   "charts/wall_time", "charts/sps", "charts/eval_time", "charts/checkpoint_time"):
         assert row[column] != "", column
     assert int(row["step"]) == 400
     assert float(row["buffer/size_e"]) >= 3996  # the four expert trajectories at least
+
+
+def test_timing_columns_hold_each_rows_evaluation_and_checkpoints(tmp_path, demos_dir, monkeypatch):
+    """``charts/eval_time`` is the row's own evaluation, ``charts/checkpoint_time`` the checkpoints
+    written since the previous row: each is made to take a known minimum time here."""
+    from harness.trial import trainer as trainer_module
+    eval_pause, save_pause, saved_at = 0.03, 0.2, []
+    real_save = trainer_module.atomic_torch_save
+
+    def slow_episodes(*args, **kwargs):
+        time.sleep(eval_pause)
+        return envs.run_episodes(*args, **kwargs)
+
+    def slow_save(state, path):
+        if isinstance(state, dict) and "loop" in state:  # a checkpoint, not the final actor
+            saved_at.append(state["loop"]["step"])
+            time.sleep(save_pause)
+        real_save(state, path)
+
+    monkeypatch.setattr(trainer_module, "run_episodes", slow_episodes)
+    monkeypatch.setattr(trainer_module, "atomic_torch_save", slow_save)
+    train(tiny_run(demos_dir), tmp_path / "r")
+    with open(tmp_path / "r" / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    previous_step, previous_wall = 0, 0.0
+    for row in rows:
+        step, wall = int(row["step"]), float(row["charts/wall_time"])
+        # A checkpoint due at an evaluation's step is written after it: it counts in the next row
+        # (the first row counts pre-training's checkpoint at step 0).
+        saves = sum(previous_step <= s < step for s in saved_at)
+        eval_time, checkpoint_time = float(row["charts/eval_time"]), float(row["charts/checkpoint_time"])
+        assert eval_pause <= eval_time < wall - previous_wall, row
+        # the upper bound fails if a row also counted an earlier row's checkpoints
+        assert saves * save_pause <= checkpoint_time < (saves + 1) * save_pause, (row, saves)
+        previous_step, previous_wall = step, wall
+    assert len(rows) >= 3 and len(saved_at) >= 3
 
 
 def test_n_steps_then_resume_equals_2n_uninterrupted(tmp_path, demos_dir):

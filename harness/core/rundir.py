@@ -40,7 +40,8 @@ PROVENANCE_FILE = "provenance.json"
 TRIAL_FILE = "trial.json"
 SWEEP_FILE = "sweep.json"
 TRIALS_DIR = "trials"
-NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps")  # metric columns that vary run to run
+# metric columns that vary run to run
+NOT_DETERMINISTIC = ("charts/wall_time", "charts/sps", "charts/eval_time", "charts/checkpoint_time")
 UNSAFE_ID_CHARS = re.compile(r"[^A-Za-z0-9_.=,+-]")
 
 

@@ -208,6 +208,7 @@ class Trainer:
         self.next_eval = run.eval_every
         self.next_checkpoint = 0
         self.clock = Stopwatch()
+        self.checkpoint_time = 0.0  # seconds spent writing checkpoints since the last metrics row
         self.losses = RunningMeans()
         self.episode_return = 0.0
         self.train_returns: list[float] = []
@@ -445,7 +446,9 @@ class Trainer:
         return run_episodes(self.eval_envs, self.algo.evaluation_actions, seeds, between_steps=self.stop_point)
 
     def evaluate(self, sps: float) -> dict[str, Any]:
+        started = time.perf_counter()
         returns = self.evaluation_returns(self.evaluations)
+        eval_time = time.perf_counter() - started
         self.evaluations += 1
         self.last_eval_return = float(np.mean(returns))
         row: dict[str, Any] = {
@@ -459,8 +462,12 @@ class Trainer:
             **{f"pretrain/{k}": v for k, v in self.pretrain_metrics.items()},
             "charts/wall_time": self.clock.elapsed,
             "charts/sps": sps,
+            # where a long trial's time goes, row by row: this evaluation, and the checkpoints
+            # written since the previous row (both inside wall_time)
+            "charts/eval_time": eval_time,
+            "charts/checkpoint_time": self.checkpoint_time,
         }
-        self.losses, self.train_returns = RunningMeans(), []
+        self.losses, self.train_returns, self.checkpoint_time = RunningMeans(), [], 0.0
         self.check_finite(row)
         self.metrics.append(row)
         if self.on_evaluation is not None:
@@ -505,7 +512,9 @@ class Trainer:
         if episode is not None:
             state["loop"]["episode"] = episode
         path = self.run_dir / CHECKPOINT_FILE
+        started = time.perf_counter()
         atomic_torch_save(state, path)
+        self.checkpoint_time += time.perf_counter() - started
         write_status(self.run_dir, "running", self.step)  # sweeps and reports read progress here
         self.next_checkpoint = next_checkpoint
         self.checkpoint_step = self.step
