@@ -73,7 +73,8 @@ def test_timing_columns_hold_each_rows_evaluation_and_checkpoints(tmp_path, demo
     """``charts/eval_time`` is the row's own evaluation, ``charts/checkpoint_time`` the checkpoints
     written since the previous row: each is made to take a known minimum time here."""
     from harness.trial import trainer as trainer_module
-    eval_pause, save_pause, saved_at = 0.03, 0.2, []
+    # a write of this run's small checkpoint takes ~15 ms: the pause dwarfs it even on a loaded machine
+    eval_pause, save_pause, saved_at = 0.03, 0.5, []
     real_save = trainer_module.atomic_torch_save
 
     def slow_episodes(*args, **kwargs):
