@@ -95,15 +95,15 @@ def test_timing_columns_hold_each_rows_evaluation_and_checkpoints(tmp_path, demo
     previous_step, previous_wall = 0, 0.0
     for row in rows:
         step, wall = int(row["step"]), float(row["charts/wall_time"])
-        # A checkpoint due at an evaluation's step is written after it: it counts in the next row
-        # (the first row counts pre-training's checkpoint at step 0).
-        saves = sum(previous_step <= s < step for s in saved_at)
+        # A checkpoint due at an evaluation's step is written after it: it counts in the next row.
+        # Pre-training's, at step 0, is outside the training clock and counted nowhere.
+        saves = sum(previous_step <= s < step for s in saved_at if s > 0)
         eval_time, checkpoint_time = float(row["charts/eval_time"]), float(row["charts/checkpoint_time"])
-        assert eval_pause <= eval_time < wall - previous_wall, row
+        assert eval_pause <= eval_time and eval_time + checkpoint_time < wall - previous_wall, row
         # the upper bound fails if a row also counted an earlier row's checkpoints
         assert saves * save_pause <= checkpoint_time < (saves + 1) * save_pause, (row, saves)
         previous_step, previous_wall = step, wall
-    assert len(rows) >= 3 and len(saved_at) >= 3
+    assert len(rows) >= 3 and sum(s > 0 for s in saved_at) >= 3
 
 
 def test_n_steps_then_resume_equals_2n_uninterrupted(tmp_path, demos_dir):

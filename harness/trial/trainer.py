@@ -340,6 +340,7 @@ class Trainer:
         self.bar = tqdm(total=self.run.steps, initial=self.step, disable=not self.progress,
                         unit="step", dynamic_ncols=True, desc=f"{self.run.algo} {self.run.task}")
         self.clock.start()
+        self.checkpoint_time = 0.0  # pre-training's checkpoint is outside wall_time: not counted
         self.online = True
         if self.obs is None:  # not resumed inside an episode
             self.at_boundary()  # an evaluation a stop cut short (resumed), else nothing is due
