@@ -487,3 +487,36 @@ def test_table1s_column_shows_where_a_curve_settled_when_it_surpasses_only_at_th
     assert ("surpasses the basic reward 3500 from 38k (per seed 38k; the paper: 180k); evaluated performance 1.06 "
             "(per seed 1.06) against the paper's 1.05; 30% of its evaluations in the last 20k are above the basic "
             "reward (per seed 30%).") in text
+
+
+def test_the_defaults_on_cheetah_and_ant_sit_beside_the_paper_text_trials_cut_at_their_budget(tmp_path):
+    """Defaults at 6100–6300 against paper text at 5000–5200 on HalfCheetah-v5 (basic reward 6000), the
+    paper-text trials 40k longer and far above the line there: the cut leaves that part out of every number."""
+    copy_reference(tmp_path)
+    for k, seed in enumerate((10, 20, 30)):
+        write_trial(tmp_path / "defaults_cheetah_ant", "asilfd", seed, 6100.0 + 100 * k, task="HalfCheetah-v5",
+                    steps=80_000)
+        write_trial(tmp_path / "table1_paper_text", "asilfd", seed, 5000.0 + 100 * k, task="HalfCheetah-v5",
+                    steps=120_000)
+        metrics = tmp_path / "table1_paper_text" / "trials" / f"asilfd-HalfCheetah-v5-expert-s{seed}" / "metrics.csv"
+        frame = pd.read_csv(metrics)
+        frame.loc[frame["step"] > 80_013, "eval/return_mean"] = 9999.0
+        frame.to_csv(metrics, index=False)
+    text = evidence.render(tmp_path)
+    block = text.split("## The authors' defaults of A-SILfD on HalfCheetah-v5 and Ant-v5")[1].split("\n## ")[0]
+    assert "9999" not in text.split("## Table 1's A-SILfD column")[0] + block
+    assert "| window | paper text per run (mean) | default per run (mean) |" in block
+    assert "| 0k–40k | 5000 / 5100 / 5200 (5100) | 6100 / 6200 / 6300 (6200) |" in block
+    assert "| 40k–80k | 5000 / 5100 / 5200 (5100) | 6100 / 6200 / 6300 (6200) |" in block
+    assert ("| surpass 6000 by 80k, seed mean (per run); the paper's A-SILfD: 120k | No (No / No / No) | "
+            "2.0k (2.0k / 2.0k / 2.0k) |") in block
+    assert "### Ant-v5\n\nNo finished default trial on Ant-v5 yet." in block
+    summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
+    # Ant has no trial, so only HalfCheetah's two windows were tested; 3 separated runs a side give p 0.05.
+    assert ("- **The authors' defaults against the paper-text configuration** (HalfCheetah-v5, default > paper text, "
+            "mean evaluation return per window, 2 windows tested in the section, each at p ≤ 0.05 without a "
+            "correction for testing several; every window was fixed before these runs): 0k–40k 6200 (3 runs) "
+            "against 5100 (3 runs), p 0.05: holds; 40k–80k 6200 (3 runs) against 5100 (3 runs), p 0.05: holds; "
+            "surpass the basic reward 6000 by 80k: default 2.0k (2.0k / 2.0k / 2.0k), paper text No (No / No / No) "
+            "(the paper's A-SILfD: 120k).") in summary
+    assert "Ant-v5, default > paper text" not in summary

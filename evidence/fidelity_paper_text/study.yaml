@@ -10,7 +10,7 @@ against:
   from: fidelity
   where: {method: asilfd}
   method: default
-task: Hopper-v5
+tasks: [Hopper-v5]
 window_size: 20000
 windows_fixed: after
 windows_note: the last was the one first reported

@@ -10,9 +10,11 @@
   precision (run directories), each under its trial: return after pre-training, largest mean Q,
   final and average normalised return. Prose value: ``{folder}`` (the reruns' folder).
 - ``sweep_windows``: a sweep's trials against ``against`` (a source in another sweep: its
-  ``where`` filters trials, its ``method`` names them) on one ``task``, per window of
-  ``window_size`` steps up to the first sweep's budget. Options: ``name``, ``claim`` (the summary
-  line's subject); it needs ``windows_fixed``. Prose value: ``{horizon}`` (the budget, "60k").
+  ``where`` filters trials, its ``method`` names them) on each of ``tasks``, per window of
+  ``window_size`` steps up to the first sweep's budget (a longer ``against`` trial is cut there).
+  Options: ``name``, ``claim`` (the summary line's subject), ``surpass`` (also each side's Table 1
+  surpass step within that budget, beside the paper's A-SILfD step); it needs ``windows_fixed``.
+  Prose value: ``{horizon}`` (the budget, "60k").
 """
 
 from __future__ import annotations
@@ -35,9 +37,9 @@ from reports.studies.study import (
     Schema,
     Study,
     StudyError,
+    is_flag,
     is_folder,
     is_positive_int,
-    is_task,
     is_text,
     positive_int_list,
     ranking_list,
@@ -61,9 +63,9 @@ SWEEP_SCHEMA = Schema({"name": Option(is_text), "tasks": Option(task_list), "ran
                        "thresholds": Option(positive_int_list), "checkpoints": Option(positive_int_list),
                        "curve_every": Option(is_positive_int)}, reads_runs=False)
 RERUNS_SCHEMA = Schema({"of": Option(is_folder)}, reads_runs=False)
-WINDOWS_SCHEMA = Schema({"against": Option(source_check(method=True)), "task": Option(is_task),
-                         "window_size": Option(is_positive_int), "name": Option(is_text), "claim": Option(is_text)},
-                        reads_runs=False, needs_fixed=True)
+WINDOWS_SCHEMA = Schema({"against": Option(source_check(method=True)), "tasks": Option(task_list),
+                         "window_size": Option(is_positive_int), "name": Option(is_text), "claim": Option(is_text),
+                         "surpass": Option(is_flag, False)}, reads_runs=False, needs_fixed=True)
 FIXED_TEXT = dict(zip(FIXED, ("every window was fixed before these runs", "no window was fixed before these runs")))
 DEFAULT_GAMMA = 0.99
 """the discount of every method here, for a trial whose config does not record one"""
@@ -321,23 +323,29 @@ def render_reruns(study: Study, evidence: Evidence) -> list[str] | None:
 
 
 # ---------------------------------------------------------------------- kind ``sweep_windows``
-def window_groups(study: Study, evidence: Evidence) -> tuple[int, list[tuple[str, pd.DataFrame]]] | None:
-    """The sweep's budget, and the evaluations of the finished trials on the task: ``against``'s
-    (where its sweep has any) and the sweep's own; None while the sweep has no finished trial."""
-    results, task = evidence.sweep(study.folder), study.option("task")
+def window_horizon(study: Study, evidence: Evidence) -> int | None:
+    """The sweep's budget: the fewest steps of its finished trials; None while it has none."""
+    results = evidence.sweep(study.folder)
     if results is None or finished(results).empty:
         return None
-    own = for_task(results, task)
+    return int(finished(results)["steps"].min())
+
+
+def window_groups(study: Study, evidence: Evidence, task: str, horizon: int) -> list[tuple[str, pd.DataFrame]]:
+    """The evaluations up to ``horizon`` of the finished trials on ``task``: ``against``'s (where its
+    sweep exists) and the sweep's own; [] while the sweep has no finished trial on the task."""
+    own = for_task(evidence.sweep(study.folder), task)
     own_done = finished(own)
+    if own_done.empty:
+        return []
     groups = [(study.option("name"), own.evals[own.evals["trial_id"].isin(own_done["trial_id"])])]
     against = study.source("against")
     other = evidence.sweep(against.folder)
     if other is not None:
         theirs = for_task(other, task)
         done = select(finished(theirs), against.where, study, "against")
-        evals = theirs.evals[theirs.evals["trial_id"].isin(done["trial_id"])]
-        groups.insert(0, (against.method, evals))
-    return (int(own_done["steps"].min()) if len(own_done) else 0), groups
+        groups.insert(0, (against.method, theirs.evals[theirs.evals["trial_id"].isin(done["trial_id"])]))
+    return [(name, evals[evals["x"] <= horizon]) for name, evals in groups]
 
 
 def windows_of(study: Study, horizon: int) -> list[tuple[int, int]]:
@@ -345,40 +353,69 @@ def windows_of(study: Study, horizon: int) -> list[tuple[int, int]]:
     return [(lo, min(lo + size, horizon)) for lo in range(0, horizon, size)]
 
 
+def window_surpass(evals: pd.DataFrame, task: str) -> str:
+    """Table 1's surpass step of the seed mean (per run) within the evaluations given; "–" for none."""
+    if evals.empty:
+        return "–"
+    return surpass_cell(evals, pd.Series(sorted(evals["trial_id"].unique())), TASKS[task].basic_reward)
+
+
 def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
-    found = window_groups(study, evidence)
-    if found is None:
+    horizon = window_horizon(study, evidence)
+    if horizon is None:
         return None
-    horizon, groups = found
-    lines = [study.prose(horizon=f"{horizon // 1000}k"), "",
-             "| window | " + " | ".join(f"{name} per run (mean)" for name, _ in groups) + " |",
-             "|---|" + "---|" * len(groups)]
-    for lo, hi in windows_of(study, horizon):
-        cells = []
-        for _, frame in groups:
-            means = window_means(frame, lo, hi, by="trial_id")
-            cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
-        lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
+    tasks = study.option("tasks")
+    lines = [study.prose(horizon=format_steps(horizon)), ""]
+    for task in tasks:
+        groups = window_groups(study, evidence, task, horizon)
+        if len(tasks) > 1:
+            lines += [f"{'#' * (study.level + 1)} {task}", ""]
+        if not groups:
+            lines += [f"No finished {study.option('name')} trial on {task} yet.", ""]
+            continue
+        lines += ["| window | " + " | ".join(f"{name} per run (mean)" for name, _ in groups) + " |",
+                  "|---|" + "---|" * len(groups)]
+        for lo, hi in windows_of(study, horizon):
+            cells = []
+            for _, frame in groups:
+                means = window_means(frame, lo, hi, by="trial_id")
+                cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
+            lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
+        if study.option("surpass"):
+            paper = format_steps(PAPER_TABLE1["asilfd"][task][1])
+            lines.append(f"| surpass {TASKS[task].basic_reward:g} by {format_steps(horizon)}, seed mean (per run); "
+                         f"the paper's A-SILfD: {paper} | "
+                         + " | ".join(window_surpass(frame, task) for _, frame in groups) + " |")
+        lines.append("")
+    return lines
 
 
 def summary_windows(study: Study, evidence: Evidence) -> list[str]:
-    """The sweep against ``against`` per window, with the verdict of each and when the windows were chosen."""
-    found = window_groups(study, evidence)
-    if found is None or len(found[1]) < 2:
+    """Per task, the sweep against ``against`` per window, with the verdict of each, how many
+    windows were tested and when they were chosen; with ``surpass``, each side's surpass step."""
+    horizon = window_horizon(study, evidence)
+    if horizon is None:
         return []
-    horizon, groups = found
-    (b_name, b_evals), (a_name, a_evals) = groups
-    parts = []
-    for lo, hi in windows_of(study, horizon):
-        b, a = (window_means(evals, lo, hi, by="trial_id").to_numpy() for evals in (b_evals, a_evals))
-        if len(a) and len(b):
-            o = Ordering(a_name, b_name, a, b)
-            parts.append(f"{window(lo, hi)} {fmt(a.mean())} ({runs_text(len(a))}) against {fmt(b.mean())} "
-                         f"({runs_text(len(b))}), p {o.p_greater:.2f}: {o.verdict}")
-    if not parts:
-        return []
+    groups_of = {task: window_groups(study, evidence, task, horizon) for task in study.option("tasks")}
+    compared = {task: groups for task, groups in groups_of.items()
+                if len(groups) == 2 and all(len(evals) for _, evals in groups)}
+    tested = len(windows_of(study, horizon)) * len(compared)
     fixed = FIXED_TEXT[study.windows_fixed]
     note = f", and {study.windows_note}" if study.windows_note else ""
-    return [f"- **{study.option('claim')}** ({study.option('task')}, {a_name} > {b_name}, "
-            f"mean evaluation return per window; {fixed}{note}): " + "; ".join(parts) + "."]
+    lines = []
+    for task, ((b_name, b_evals), (a_name, a_evals)) in compared.items():
+        parts = []
+        for lo, hi in windows_of(study, horizon):
+            b, a = (window_means(evals, lo, hi, by="trial_id").to_numpy() for evals in (b_evals, a_evals))
+            if len(a) and len(b):
+                o = Ordering(a_name, b_name, a, b)
+                parts.append(f"{window(lo, hi)} {fmt(a.mean())} ({runs_text(len(a))}) against {fmt(b.mean())} "
+                             f"({runs_text(len(b))}), p {o.p_greater:.2f}: {o.verdict}")
+        if study.option("surpass"):
+            parts.append(f"surpass the basic reward {TASKS[task].basic_reward:g} by {format_steps(horizon)}: "
+                         f"{a_name} {window_surpass(a_evals, task)}, {b_name} {window_surpass(b_evals, task)} "
+                         f"(the paper's A-SILfD: {format_steps(PAPER_TABLE1['asilfd'][task][1])})")
+        lines.append(f"- **{study.option('claim')}** ({task}, {a_name} > {b_name}, mean evaluation return per window, "
+                     f"{tested} windows tested in the section, each at p ≤ {ORDERING_P} without a correction for "
+                     f"testing several; {fixed}{note}): " + "; ".join(parts) + ".")
+    return lines
