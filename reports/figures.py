@@ -197,15 +197,19 @@ def curves_figure(evals: pd.DataFrame, trials: pd.DataFrame, groups: list[tuple]
 
 def paper_methods(methods: list[tuple[str, str, str]]) -> str:
     """Which of (label, algo, variant) are the paper's Figure 4's methods and which its Table 1's
-    (the paper's configuration of each: default variants only)."""
+    (the configuration its figures name: default variants only), which are one of those in another
+    configuration (the paper-text variant, an ablation's), and which are not in the paper."""
     kinds: dict[str, list[str]] = {}
     for label, algo, variant in methods:
         default = variant == "default"
         kind = ("in the paper's Figure 4 and Table 1" if default and algo in PAPER_FIGURE4 and algo in PAPER_TABLE1
                 else "only in its Figure 4" if default and algo in PAPER_FIGURE4
-                else "only in its Table 1" if default and algo in PAPER_TABLE1 else "not in the paper")
+                else "only in its Table 1" if default and algo in PAPER_TABLE1
+                else "one of those in another configuration" if algo in PAPER_FIGURE4 or algo in PAPER_TABLE1
+                else "not in the paper")
         kinds.setdefault(kind, []).append(label)
-    order = ("in the paper's Figure 4 and Table 1", "only in its Figure 4", "only in its Table 1", "not in the paper")
+    order = ("in the paper's Figure 4 and Table 1", "only in its Figure 4", "only in its Table 1",
+             "one of those in another configuration", "not in the paper")
     return "; ".join(f"{kind}: {', '.join(kinds[kind])}" for kind in order if kind in kinds)
 
 

@@ -246,23 +246,26 @@ def test_a_fidelity_trial_rerun_in_another_precision_sits_under_its_trial(tmp_pa
         evidence.render(tmp_path)
 
 
-def test_the_committed_report_is_linked_and_called_out_of_date_when_a_trial_finished_after_it(tmp_path):
+@pytest.mark.parametrize("folder, heading", [("fidelity", "## Fidelity sweep"),
+                                             ("table1_paper_text", "## Table 1's A-SILfD column")])
+def test_the_committed_report_is_linked_and_called_out_of_date_when_a_trial_finished_after_it(tmp_path, folder,
+                                                                                              heading):
     copy_reference(tmp_path)
-    sweep = tmp_path / "fidelity"
+    sweep = tmp_path / folder
     for seed in (10, 20):
         write_trial(sweep, "asilfd", seed, 900.0, steps=20_000)
-    text = evidence.render(tmp_path)
-    assert "`harness report " in text and "(none committed yet)" in text
-    build_report(load_sweep(sweep), sweep / REPORT_PDF, reps=20)  # where `harness report evidence/fidelity` puts it
-    text = evidence.render(tmp_path).split("## Fidelity sweep")[1]
-    folder = (sweep / "report").as_posix()
-    assert f"`{folder}.pdf` and its figures and tables in `{folder}/`, drawn by `harness report " in text
+    text = evidence.render(tmp_path).split(heading)[1].split("\n## ")[0]
+    assert f"`harness report {sweep.as_posix()}` draws its figures (none committed yet)." in text
+    build_report(load_sweep(sweep), sweep / REPORT_PDF, reps=20)  # where `harness report evidence/<folder>` puts it
+    text = evidence.render(tmp_path).split(heading)[1]
+    report = (sweep / "report").as_posix()
+    assert f"`{report}.pdf` and its figures and tables in `{report}/`, drawn by `harness report " in text
     assert "from all 2 finished trials." in text
     link = text.split("](")[1].split(")")[0]
-    assert link == f"{folder}/figure4_learning_curves.png" and Path(link).is_file()
+    assert link == f"{report}/figure4_learning_curves.png" and Path(link).is_file()
     write_trial(sweep, "asilfd", 30, 900.0, steps=20_000)
     write_trial(sweep, "redq", 10, 900.0, steps=20_000, finished=False)  # running: not owed a redraw
-    text = evidence.render(tmp_path).split("## Fidelity sweep")[1]
+    text = evidence.render(tmp_path).split(heading)[1]
     assert "**out of date**: drawn from 2 of the 3 finished trials; `harness report " in text
 
 

@@ -88,9 +88,10 @@ def test_the_legend_gives_each_lines_precision():
 def test_the_title_says_which_methods_are_the_papers_figure_4_and_table_1():
     text = paper_methods([("REDQ", "redq", "default"), ("REDQ-BC", "redq_bc", "default"),
                           ("IQL", "iql", "default"), ("A-SILfD", "asilfd", "default"),
-                          ("A-SILfD [ratio=0.5]", "asilfd", "ratio=0.5")])
+                          ("A-SILfD [ratio=0.5]", "asilfd", "ratio=0.5"), ("PPO", "ppo", "default")])
     assert text == ("in the paper's Figure 4 and Table 1: REDQ, A-SILfD; only in its Figure 4: IQL; "
-                    "only in its Table 1: REDQ-BC; not in the paper: A-SILfD [ratio=0.5]")
+                    "only in its Table 1: REDQ-BC; one of those in another configuration: A-SILfD [ratio=0.5]; "
+                    "not in the paper: PPO")
 
 
 def scores_with_a_reversal() -> pd.DataFrame:

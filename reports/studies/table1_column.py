@@ -23,7 +23,7 @@ from reports.load import DEFAULT_VARIANT, FINISHED, NOT_STARTED, method_label
 from reports.stats import t_interval
 from reports.studies.data import Evidence
 from reports.studies.study import Option, Schema, Study, is_positive_int, is_text, one_of, seed_list, task_list
-from reports.studies.sweeps import provenance_note, surpass_steps
+from reports.studies.sweeps import committed_report_block, provenance_note, surpass_steps
 from reports.studies.tables import for_task
 from reports.table1 import PAPER_TABLE1, format_steps, table1
 
@@ -98,7 +98,9 @@ def render(study: Study, evidence: Evidence) -> list[str] | None:
     seeds = study.option("seeds")
     results = evidence.sweep(study.folder)
     final = format_steps(study.option("final_steps"))
-    lines = [study.prose(), "", *(provenance_note(results) if results is not None else []),
+    notes = ([*provenance_note(results), *committed_report_block(results, study.option("name"))]
+             if results is not None else [])
+    lines = [study.prose(), "", *notes,
              "| task | seeds finished | surpass the basic reward: seed mean (per seed) | paper | evaluated "
              "performance: seed mean [95% t-interval] (per seed) | paper | evaluations above the basic reward in the "
              f"last {final}: mean of the seeds (per seed) | not finished |", "|---|---|---|---|---|---|---|---|"]
