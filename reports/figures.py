@@ -205,11 +205,11 @@ def paper_methods(methods: list[tuple[str, str, str]]) -> str:
         kind = ("in the paper's Figure 4 and Table 1" if default and algo in PAPER_FIGURE4 and algo in PAPER_TABLE1
                 else "only in its Figure 4" if default and algo in PAPER_FIGURE4
                 else "only in its Table 1" if default and algo in PAPER_TABLE1
-                else "one of those in another configuration" if algo in PAPER_FIGURE4 or algo in PAPER_TABLE1
+                else "a paper method in another configuration" if algo in PAPER_FIGURE4 or algo in PAPER_TABLE1
                 else "not in the paper")
         kinds.setdefault(kind, []).append(label)
     order = ("in the paper's Figure 4 and Table 1", "only in its Figure 4", "only in its Table 1",
-             "one of those in another configuration", "not in the paper")
+             "a paper method in another configuration", "not in the paper")
     return "; ".join(f"{kind}: {', '.join(kinds[kind])}" for kind in order if kind in kinds)
 
 

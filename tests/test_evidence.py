@@ -126,22 +126,24 @@ def test_every_method_block_names_a_variant_by_its_run_directory_and_puts_asilfd
 
 def write_trial(sweep: Path, algo: str, seed: int, level: float, task: str = "Hopper-v5", steps: int = 100_000,
                 finished: bool = True, hidden: tuple[int, ...] = (256, 256), pretrained: float | None = None,
-                q_mean: float | None = None, precision: str = "bf16", name: str | None = None) -> None:
-    """A sweep trial directory whose evaluations sit at ``level`` from 2k to ``steps``."""
+                q_mean: float | None = None, precision: str = "bf16", name: str | None = None,
+                offset: int = 13) -> None:
+    """A sweep trial directory whose evaluations sit at ``level`` from 2k to ``steps``, each logged
+    ``offset`` steps after its grid step (0: at it, as on a task whose episodes never end early)."""
     trial = sweep / "trials" / (name or f"{algo}-{task}-expert-s{seed}")
     trial.mkdir(parents=True)
     run = {"algo": algo, "task": task, "demos": "expert", "seed": seed, "steps": steps, "eval_every": 2000,
            "precision": precision}
     (trial / "config.yaml").write_text(yaml.safe_dump({"run": run, "params": {"hidden": list(hidden)}}))
     grid = list(range(2000, steps + 1, 2000))
-    metrics = {"step": [x + 13 for x in grid], "eval/return_mean": [level] * len(grid)}
+    metrics = {"step": [x + offset for x in grid], "eval/return_mean": [level] * len(grid)}
     if pretrained is not None:  # a method with an offline phase logs its policy's return in every row
         metrics["pretrain/eval_return"] = [pretrained] * len(grid)
     if q_mean is not None:  # the critics' mean Q, rising to q_mean at the last evaluation
         metrics["losses/q_mean"] = list(np.linspace(0.0, q_mean, len(grid)))
     pd.DataFrame(metrics).to_csv(trial / "metrics.csv", index=False)
     (trial / "status.json").write_text(json.dumps({"status": "finished" if finished else "running",
-                                                   "step": grid[-1] + 13}))
+                                                   "step": grid[-1] + offset}))
 
 
 @pytest.mark.parametrize("seeds", [(10,), (10, 20)])
@@ -492,34 +494,52 @@ def test_table1s_column_shows_where_a_curve_settled_when_it_surpasses_only_at_th
             "reward (per seed 30%).") in text
 
 
+def write_rising(sweep: Path, seed: int, base: float, steps: int, name: str, above_80k: float | None = None) -> None:
+    """A HalfCheetah-v5 A-SILfD trial whose evaluation at grid step x returns base + x / 1000, logged at
+    x (its episodes never end early), and ``above_80k`` after 80k where given."""
+    write_trial(sweep, "asilfd", seed, 0.0, task="HalfCheetah-v5", steps=steps, name=name, offset=0)
+    metrics = sweep / "trials" / name / "metrics.csv"
+    frame = pd.read_csv(metrics)
+    frame["eval/return_mean"] = base + frame["step"] / 1000
+    if above_80k is not None:
+        frame.loc[frame["step"] > 80_000, "eval/return_mean"] = above_80k
+    frame.to_csv(metrics, index=False)
+
+
 def test_the_defaults_on_cheetah_and_ant_sit_beside_the_paper_text_trials_cut_at_their_budget(tmp_path):
-    """Defaults at 6100–6300 against paper text at 5000–5200 on HalfCheetah-v5 (basic reward 6000), the
-    paper-text trials 40k longer and far above the line there: the cut leaves that part out of every number."""
+    """HalfCheetah-v5 (basic reward 6000): defaults of 80k at 6100 / 6200 / 5800 + x/1000 against paper text
+    at 5000 / 5100 / 5200 + x/1000, 40k longer and far above the line after 80k. Windows of 40k by grid step:
+    [0, 40k) holds x = 2k…38k (mean x/1000 = 20), the last [40k, 80k] x = 40k…80k (60), so the evaluation
+    at 40k counts once and the one at the budget counts. Trials are named against their seeds' order."""
     copy_reference(tmp_path)
-    for k, seed in enumerate((10, 20, 30)):
-        write_trial(tmp_path / "defaults_cheetah_ant", "asilfd", seed, 6100.0 + 100 * k, task="HalfCheetah-v5",
-                    steps=80_000)
-        write_trial(tmp_path / "table1_paper_text", "asilfd", seed, 5000.0 + 100 * k, task="HalfCheetah-v5",
-                    steps=120_000)
-        metrics = tmp_path / "table1_paper_text" / "trials" / f"asilfd-HalfCheetah-v5-expert-s{seed}" / "metrics.csv"
-        frame = pd.read_csv(metrics)
-        frame.loc[frame["step"] > 80_013, "eval/return_mean"] = 9999.0
-        frame.to_csv(metrics, index=False)
+    for seed, default, paper_text in ((10, 6100.0, 5000.0), (20, 6200.0, 5100.0), (30, 5800.0, 5200.0)):
+        write_rising(tmp_path / "defaults_cheetah_ant", seed, default, 80_000, name=f"t{40 - seed}")
+        write_rising(tmp_path / "table1_paper_text", seed, paper_text, 120_000, name=f"t{40 - seed}",
+                     above_80k=9999.0)
     text = evidence.render(tmp_path)
     block = text.split("## The authors' defaults of A-SILfD on HalfCheetah-v5 and Ant-v5")[1].split("\n## ")[0]
-    assert "9999" not in text.split("## Table 1's A-SILfD column")[0] + block
     assert "| window | paper text per run (mean) | default per run (mean) |" in block
-    assert "| 0k–40k | 5000 / 5100 / 5200 (5100) | 6100 / 6200 / 6300 (6200) |" in block
-    assert "| 40k–80k | 5000 / 5100 / 5200 (5100) | 6100 / 6200 / 6300 (6200) |" in block
+    assert "| 0k–40k | 5020 / 5120 / 5220 (5120) | 6120 / 6220 / 5820 (6053) |" in block
+    assert "| 40k–80k | 5060 / 5160 / 5260 (5160) | 6160 / 6260 / 5860 (6093) |" in block
+    # the seed mean of the defaults, 6033 + x/1000, is above 6000 from the start; seed 30 never is
     assert ("| surpass 6000 by 80k, seed mean (per run); the paper's A-SILfD: 120k | No (No / No / No) | "
-            "2.0k (2.0k / 2.0k / 2.0k) |") in block
+            "2.0k (2.0k / 2.0k / No) |") in block
     assert "### Ant-v5\n\nNo finished default trial on Ant-v5 yet." in block
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
     # Ant has no trial, so only HalfCheetah's two windows were tested; 3 separated runs a side give p 0.05.
     assert ("- **The authors' defaults against the paper-text configuration** (HalfCheetah-v5, default > paper text, "
             "mean evaluation return per window, 2 windows tested in the section, each at p ≤ 0.05 without a "
-            "correction for testing several; every window was fixed before these runs): 0k–40k 6200 (3 runs) "
-            "against 5100 (3 runs), p 0.05: holds; 40k–80k 6200 (3 runs) against 5100 (3 runs), p 0.05: holds; "
-            "surpass the basic reward 6000 by 80k: default 2.0k (2.0k / 2.0k / 2.0k), paper text No (No / No / No) "
+            "correction for testing several; every window was fixed before these runs): 0k–40k 6053 (3 runs) "
+            "against 5120 (3 runs), p 0.05: holds; 40k–80k 6093 (3 runs) against 5160 (3 runs), p 0.05: holds; "
+            "surpass the basic reward 6000 by 80k: default 2.0k (2.0k / 2.0k / No), paper text No (No / No / No) "
             "(the paper's A-SILfD: 120k).") in summary
     assert "Ant-v5, default > paper text" not in summary
+
+
+def test_a_side_of_a_window_comparison_with_two_trials_of_one_seed_is_refused(tmp_path):
+    copy_reference(tmp_path)
+    for name in ("first", "again"):
+        write_rising(tmp_path / "defaults_cheetah_ant", 10, 6100.0, 80_000, name=name)
+    with pytest.raises(HarnessError, match=r"defaults_cheetah_ant/study.yaml.*name.*more than one finished trial "
+                                           r"of seed 10"):
+        evidence.render(tmp_path)

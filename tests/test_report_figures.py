@@ -90,7 +90,7 @@ def test_the_title_says_which_methods_are_the_papers_figure_4_and_table_1():
                           ("IQL", "iql", "default"), ("A-SILfD", "asilfd", "default"),
                           ("A-SILfD [ratio=0.5]", "asilfd", "ratio=0.5"), ("PPO", "ppo", "default")])
     assert text == ("in the paper's Figure 4 and Table 1: REDQ, A-SILfD; only in its Figure 4: IQL; "
-                    "only in its Table 1: REDQ-BC; one of those in another configuration: A-SILfD [ratio=0.5]; "
+                    "only in its Table 1: REDQ-BC; a paper method in another configuration: A-SILfD [ratio=0.5]; "
                     "not in the paper: PPO")
 
 

@@ -16,9 +16,10 @@ windows_fixed: before
 surpass: true
 text: >-
   A-SILfD at the authors' defaults, expert demos, 10 evaluation episodes every 2000 steps, float32, beside the
-  paper-text trials of Table 1's A-SILfD column (the section above) cut at the same {horizon} steps. Finished
-  trials only. Mean evaluation return per run over windows of 40k steps (fixed before any of these runs), then
-  Table 1's surpass step (the rule of the section above) of the seed-mean curve and of each run's own within the
-  first {horizon} steps: a curve that ends there just above the line is credited from its last dip, however short
-  the hold, so a step near {horizon} says little.
+  paper-text trials of Table 1's A-SILfD column (the section above), each cut after its evaluation scheduled at
+  {horizon}. Finished trials only. Mean evaluation return per run over windows of 40k steps (fixed before any of
+  these runs), each evaluation in the window of the grid step that scheduled it (the last window includes its
+  end), then Table 1's surpass step (the rule of the section above) of the seed-mean curve and of each run's own
+  over those evaluations: a curve that ends at {horizon} just above the line is credited from its last dip,
+  however short the hold, so a step near {horizon} says little.
 when_empty: No finished trial of `evidence/defaults_cheetah_ant/` yet (`harness sweep defaults_cheetah_ant`).

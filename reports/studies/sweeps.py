@@ -9,15 +9,20 @@
 - ``reruns``: trials of another sweep (``of``) rerun from their own ``config.yaml`` in another
   precision (run directories), each under its trial: return after pre-training, largest mean Q,
   final and average normalised return. Prose value: ``{folder}`` (the reruns' folder).
-- ``sweep_windows``: a sweep's trials against ``against`` (a source in another sweep: its
-  ``where`` filters trials, its ``method`` names them) on each of ``tasks``, per window of
-  ``window_size`` steps up to the first sweep's budget (a longer ``against`` trial is cut there).
-  Options: ``name``, ``claim`` (the summary line's subject), ``surpass`` (also each side's Table 1
-  surpass step within that budget, beside the paper's A-SILfD step); it needs ``windows_fixed``.
-  Prose value: ``{horizon}`` (the budget, "60k").
+- ``sweep_windows``: a sweep's finished trials against ``against``'s (a source in another sweep:
+  its ``where`` filters trials, its ``method`` names them) on each of ``tasks``, one trial per seed
+  a side: each trial's mean return over windows of ``window_size`` steps, by the grid step that
+  scheduled each evaluation, each window [lo, hi) and the last [lo, hi], up to the horizon (the
+  fewest steps of the sweep's finished trials on those tasks; a longer ``against`` trial is cut
+  there). The summary tests each
+  window (one-sided rank test) and says how many it tested. Options: ``name``, ``claim`` (the
+  summary line's subject), ``surpass`` (also each side's Table 1 surpass step within the horizon,
+  beside the paper's A-SILfD step); it needs ``windows_fixed``. Prose value: ``{horizon}`` ("60k").
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -55,7 +60,6 @@ from reports.studies.tables import (
     orderings_note,
     runs_text,
     window,
-    window_means,
 )
 from reports.table1 import PAPER_TABLE1, format_steps, seed_mean_curve, surpass_step
 
@@ -323,29 +327,66 @@ def render_reruns(study: Study, evidence: Evidence) -> list[str] | None:
 
 
 # ---------------------------------------------------------------------- kind ``sweep_windows``
+@dataclass(frozen=True)
+class Side:
+    """One side of a ``sweep_windows`` comparison on one task: its finished trials' evaluations up
+    to the horizon, and each trial's mean return over each window, trials in seed order."""
+
+    name: str
+    evals: pd.DataFrame
+    means: list[pd.Series]
+    complete: bool
+    """every trial reached the horizon (a shorter one gets no surpass step "by" it)"""
+
+
 def window_horizon(study: Study, evidence: Evidence) -> int | None:
-    """The sweep's budget: the fewest steps of its finished trials; None while it has none."""
+    """The sweep's budget on the study's tasks: the fewest steps of its finished trials there; None
+    while it has none."""
     results = evidence.sweep(study.folder)
-    if results is None or finished(results).empty:
+    done = finished(results) if results is not None else None
+    if done is None or not done["task"].isin(study.option("tasks")).any():
         return None
-    return int(finished(results)["steps"].min())
+    return int(done.loc[done["task"].isin(study.option("tasks")), "steps"].min())
 
 
-def window_groups(study: Study, evidence: Evidence, task: str, horizon: int) -> list[tuple[str, pd.DataFrame]]:
-    """The evaluations up to ``horizon`` of the finished trials on ``task``: ``against``'s (where its
-    sweep exists) and the sweep's own; [] while the sweep has no finished trial on the task."""
+def grid_window_means(evals: pd.DataFrame, lo: int, hi: int, last: bool) -> pd.Series:
+    """Each trial's mean return over the evaluations scheduled in [lo, hi) (``x``, the grid step; the
+    last window [lo, hi], so that the evaluation at the budget counts), trials in their order. An
+    evaluation on a window's edge counts in one window; it is logged at or after its grid step and
+    before the next, so these are also the evaluations logged in [lo, hi)."""
+    x = evals["x"]
+    inside = evals[(x >= lo) & ((x < hi) | (last & (x == hi)))]
+    order = evals["trial_id"].unique()
+    return inside.groupby("trial_id")["return"].mean().reindex(order).dropna()
+
+
+def side(study: Study, name: str, evals: pd.DataFrame, trial_ids: pd.Series, horizon: int, key: str) -> Side:
+    mine = evals[evals["trial_id"].isin(trial_ids)].sort_values(["seed", "trial_id", "x"], kind="stable")
+    twice = mine.drop_duplicates("trial_id")["seed"].duplicated()
+    if twice.any():
+        raise study.error(key, f"{name}: more than one finished trial of seed "
+                               f"{mine.drop_duplicates('trial_id')['seed'][twice].iloc[0]}: one configuration a side")
+    reached = mine.groupby("trial_id")["x"].max()
+    cut = mine[mine["x"] <= horizon]
+    return Side(name, cut, [grid_window_means(cut, lo, hi, hi == horizon) for lo, hi in windows_of(study, horizon)],
+                bool(len(reached)) and int(reached.min()) >= horizon)
+
+
+def task_sides(study: Study, evidence: Evidence, task: str, horizon: int) -> list[Side]:
+    """``against``'s side (where its sweep exists) and the sweep's own on ``task``; [] while the sweep
+    has no finished trial on the task."""
     own = for_task(evidence.sweep(study.folder), task)
     own_done = finished(own)
     if own_done.empty:
         return []
-    groups = [(study.option("name"), own.evals[own.evals["trial_id"].isin(own_done["trial_id"])])]
+    sides = [side(study, study.option("name"), own.evals, own_done["trial_id"], horizon, "name")]
     against = study.source("against")
     other = evidence.sweep(against.folder)
     if other is not None:
         theirs = for_task(other, task)
         done = select(finished(theirs), against.where, study, "against")
-        groups.insert(0, (against.method, theirs.evals[theirs.evals["trial_id"].isin(done["trial_id"])]))
-    return [(name, evals[evals["x"] <= horizon]) for name, evals in groups]
+        sides.insert(0, side(study, against.method, theirs.evals, done["trial_id"], horizon, "against"))
+    return sides
 
 
 def windows_of(study: Study, horizon: int) -> list[tuple[int, int]]:
@@ -353,11 +394,16 @@ def windows_of(study: Study, horizon: int) -> list[tuple[int, int]]:
     return [(lo, min(lo + size, horizon)) for lo in range(0, horizon, size)]
 
 
-def window_surpass(evals: pd.DataFrame, task: str) -> str:
-    """Table 1's surpass step of the seed mean (per run) within the evaluations given; "–" for none."""
-    if evals.empty:
+def surpass_by(one: Side, task: str) -> str:
+    """Table 1's surpass step of the side's seed mean (per run) within the horizon; "–" when a run
+    ended before it or there is none."""
+    if one.evals.empty or not one.complete:
         return "–"
-    return surpass_cell(evals, pd.Series(sorted(evals["trial_id"].unique())), TASKS[task].basic_reward)
+    return surpass_cell(one.evals, pd.Series(one.evals["trial_id"].unique()), TASKS[task].basic_reward)
+
+
+def paper_asilfd_step(task: str) -> str:
+    return format_steps(PAPER_TABLE1["asilfd"][task][1])
 
 
 def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
@@ -367,25 +413,22 @@ def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
     tasks = study.option("tasks")
     lines = [study.prose(horizon=format_steps(horizon)), ""]
     for task in tasks:
-        groups = window_groups(study, evidence, task, horizon)
+        sides = task_sides(study, evidence, task, horizon)
         if len(tasks) > 1:
             lines += [f"{'#' * (study.level + 1)} {task}", ""]
-        if not groups:
+        if not sides:
             lines += [f"No finished {study.option('name')} trial on {task} yet.", ""]
             continue
-        lines += ["| window | " + " | ".join(f"{name} per run (mean)" for name, _ in groups) + " |",
-                  "|---|" + "---|" * len(groups)]
-        for lo, hi in windows_of(study, horizon):
-            cells = []
-            for _, frame in groups:
-                means = window_means(frame, lo, hi, by="trial_id")
-                cells.append(" / ".join(fmt(v) for v in means) + f" ({fmt(means.mean())})" if len(means) else "–")
+        lines += ["| window | " + " | ".join(f"{one.name} per run (mean)" for one in sides) + " |",
+                  "|---|" + "---|" * len(sides)]
+        for k, (lo, hi) in enumerate(windows_of(study, horizon)):
+            cells = [" / ".join(fmt(v) for v in one.means[k]) + f" ({fmt(one.means[k].mean())})" if len(one.means[k])
+                     else "–" for one in sides]
             lines.append(f"| {window(lo, hi)} | " + " | ".join(cells) + " |")
         if study.option("surpass"):
-            paper = format_steps(PAPER_TABLE1["asilfd"][task][1])
             lines.append(f"| surpass {TASKS[task].basic_reward:g} by {format_steps(horizon)}, seed mean (per run); "
-                         f"the paper's A-SILfD: {paper} | "
-                         + " | ".join(window_surpass(frame, task) for _, frame in groups) + " |")
+                         f"the paper's A-SILfD: {paper_asilfd_step(task)} | "
+                         + " | ".join(surpass_by(one, task) for one in sides) + " |")
         lines.append("")
     return lines
 
@@ -396,26 +439,29 @@ def summary_windows(study: Study, evidence: Evidence) -> list[str]:
     horizon = window_horizon(study, evidence)
     if horizon is None:
         return []
-    groups_of = {task: window_groups(study, evidence, task, horizon) for task in study.option("tasks")}
-    compared = {task: groups for task, groups in groups_of.items()
-                if len(groups) == 2 and all(len(evals) for _, evals in groups)}
-    tested = len(windows_of(study, horizon)) * len(compared)
+    windows = windows_of(study, horizon)
+    compared: dict[str, tuple[list[str], list[str]]] = {}
+    for task in study.option("tasks"):
+        sides = task_sides(study, evidence, task, horizon)
+        if len(sides) < 2:
+            continue
+        b, a = sides
+        tests = []
+        for (lo, hi), a_means, b_means in zip(windows, a.means, b.means):
+            if len(a_means) and len(b_means):
+                o = Ordering(a.name, b.name, a_means.to_numpy(), b_means.to_numpy())
+                tests.append(f"{window(lo, hi)} {fmt(a_means.mean())} ({runs_text(len(a_means))}) against "
+                             f"{fmt(b_means.mean())} ({runs_text(len(b_means))}), p {o.p_greater:.2f}: {o.verdict}")
+        surpass = ([f"surpass the basic reward {TASKS[task].basic_reward:g} by {format_steps(horizon)}: {a.name} "
+                    f"{surpass_by(a, task)}, {b.name} {surpass_by(b, task)} (the paper's A-SILfD: "
+                    f"{paper_asilfd_step(task)})"] if study.option("surpass") else [])
+        if tests:
+            compared[task] = tests, surpass
+    tested = sum(len(tests) for tests, _ in compared.values())
     fixed = FIXED_TEXT[study.windows_fixed]
     note = f", and {study.windows_note}" if study.windows_note else ""
-    lines = []
-    for task, ((b_name, b_evals), (a_name, a_evals)) in compared.items():
-        parts = []
-        for lo, hi in windows_of(study, horizon):
-            b, a = (window_means(evals, lo, hi, by="trial_id").to_numpy() for evals in (b_evals, a_evals))
-            if len(a) and len(b):
-                o = Ordering(a_name, b_name, a, b)
-                parts.append(f"{window(lo, hi)} {fmt(a.mean())} ({runs_text(len(a))}) against {fmt(b.mean())} "
-                             f"({runs_text(len(b))}), p {o.p_greater:.2f}: {o.verdict}")
-        if study.option("surpass"):
-            parts.append(f"surpass the basic reward {TASKS[task].basic_reward:g} by {format_steps(horizon)}: "
-                         f"{a_name} {window_surpass(a_evals, task)}, {b_name} {window_surpass(b_evals, task)} "
-                         f"(the paper's A-SILfD: {format_steps(PAPER_TABLE1['asilfd'][task][1])})")
-        lines.append(f"- **{study.option('claim')}** ({task}, {a_name} > {b_name}, mean evaluation return per window, "
-                     f"{tested} windows tested in the section, each at p ≤ {ORDERING_P} without a correction for "
-                     f"testing several; {fixed}{note}): " + "; ".join(parts) + ".")
-    return lines
+    b_name, a_name = study.source("against").method, study.option("name")
+    return [f"- **{study.option('claim')}** ({task}, {a_name} > {b_name}, mean evaluation return per window, "
+            f"{tested} windows tested in the section, each at p ≤ {ORDERING_P} without a correction for testing "
+            f"several; {fixed}{note}): " + "; ".join([*tests, *surpass]) + "."
+            for task, (tests, surpass) in compared.items()]

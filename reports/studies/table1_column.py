@@ -9,7 +9,8 @@ reward), the 95% Student-t interval of the seeds' own and each seed's, beside th
 and the share of each seed's evaluations over its last ``final_steps`` that are above the basic
 reward. The surpass rule is censored at the end of the run: a curve that ends just above the line
 "surpasses" it from its last dip, however short the hold, and the share says whether the curve
-settled above the line or at it.
+settled above the line or at it. The sweep's committed report (``harness report`` of its folder) is
+linked, and called out of date when a trial finished after it was drawn.
 """
 
 from __future__ import annotations
@@ -98,7 +99,7 @@ def render(study: Study, evidence: Evidence) -> list[str] | None:
     seeds = study.option("seeds")
     results = evidence.sweep(study.folder)
     final = format_steps(study.option("final_steps"))
-    notes = ([*provenance_note(results), *committed_report_block(results, study.option("name"))]
+    notes = ([*provenance_note(results), *committed_report_block(results, f"{study.option('name')} trials")]
              if results is not None else [])
     lines = [study.prose(), "", *notes,
              "| task | seeds finished | surpass the basic reward: seed mean (per seed) | paper | evaluated "
