@@ -14,28 +14,35 @@ a sweep's trial actually did, beside whatever else ran on the machine then.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 from pathlib import Path
 
+import pandas as pd
 
-def read_rows(run_dir: Path) -> list[dict[str, float]]:
-    """The metrics rows of a run as numbers (an empty cell is absent)."""
-    path = run_dir / "metrics.csv"
+from harness.core.provenance import read_provenance, summary
+from harness.core.rundir import METRICS_FILE
+from reports.load import read_metrics
+
+WALL_TIME = "charts/wall_time"
+
+
+def read_record(run_dir: Path) -> pd.DataFrame:
+    """A finished run's metrics as numbers; ``ValueError`` naming the file when it has no timed rows."""
+    path = run_dir / METRICS_FILE
     if not path.is_file():
-        raise SystemExit(f"{run_dir}: no metrics.csv (is it a run directory?)")
-    with path.open(newline="") as handle:
-        rows = [{key: float(value) for key, value in row.items() if value not in ("", None)}
-                for row in csv.DictReader(handle)]
-    if not rows or "charts/wall_time" not in rows[-1]:
-        raise SystemExit(f"{path}: no rows with charts/wall_time")
-    return rows
+        raise ValueError(f"{run_dir}: no {METRICS_FILE} (is it a run directory?)")
+    try:
+        metrics = read_metrics(path)
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+    if metrics.empty or WALL_TIME not in metrics or pd.isna(metrics[WALL_TIME].iloc[-1]):
+        raise ValueError(f"{path}: no rows with {WALL_TIME}")
+    return metrics
 
 
-def chunk_rates(rows: list[dict[str, float]], chunk: int) -> list[float | None]:
+def chunk_rates(metrics: pd.DataFrame, chunk: int) -> list[float | None]:
     """Env steps/s within each [k·chunk, (k+1)·chunk), from the rows nearest its edges."""
-    points = [(0.0, 0.0)] + [(row["step"], row["charts/wall_time"]) for row in rows]
+    points = [(0.0, 0.0), *zip(metrics["step"], metrics[WALL_TIME])]
     rates: list[float | None] = []
     last_step = points[-1][0]
     for lo in range(0, int(last_step), chunk):
@@ -47,22 +54,21 @@ def chunk_rates(rows: list[dict[str, float]], chunk: int) -> list[float | None]:
     return rates
 
 
-def describe_cpu(run_dir: Path) -> str:
-    path = run_dir / "provenance.json"
-    if not path.is_file():
+def describe_machine(run_dir: Path) -> str:
+    """The CPU, precision and threads of the run's stretches of training, as reports name them."""
+    segments = read_provenance(run_dir)
+    if not segments:
         return "not recorded"
-    segments = json.loads(path.read_text())["segments"]
-    kinds = {f"{s['cpu']} ({s.get('cpu_id', '?')}), {s['precision']}, {s['threads']} thread(s)"
-             for s in segments}
-    return "; ".join(sorted(kinds))
+    return (f"{summary(segments, 'cpu')}, {summary(segments, 'precision')}, "
+            f"{summary(segments, 'threads')} thread(s)")
 
 
-def share(rows: list[dict[str, float]], key: str) -> str:
+def share(metrics: pd.DataFrame, key: str) -> str:
     """Seconds summed over a per-row timing column, and their share of the trial's wall time."""
-    if key not in rows[-1]:
+    if key not in metrics or pd.isna(metrics[key].iloc[-1]):
         return "not recorded"  # a record from before the column existed
-    seconds = sum(row.get(key, 0.0) for row in rows)
-    return f"{seconds:.1f} s ({100 * seconds / rows[-1]['charts/wall_time']:.1f}%)"
+    seconds = metrics[key].sum()
+    return f"{seconds:.1f} s ({100 * seconds / metrics[WALL_TIME].iloc[-1]:.1f}%)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,21 +79,24 @@ def main(argv: list[str] | None = None) -> int:
     if args.chunk <= 0:
         parser.error(f"--chunk must be positive, got {args.chunk}")
 
-    records = [(run, read_rows(run)) for run in args.runs]
-    columns = max(len(chunk_rates(rows, args.chunk)) for _, rows in records)
+    try:
+        records = [(run, read_record(run)) for run in args.runs]
+    except ValueError as e:
+        parser.error(str(e))
+    rates = {run: chunk_rates(metrics, args.chunk) for run, metrics in records}
+    columns = max(len(r) for r in rates.values())
     chunk_heads = [f"{k * args.chunk // 1000}–{(k + 1) * args.chunk // 1000}k"
                    for k in range(columns)]
     print("| trial | CPU, precision | steps | wall time | env steps/s | " + " | ".join(chunk_heads)
           + " | evaluation | checkpoints |")
     print("|" + "---|" * (7 + columns))
-    for run, rows in records:
-        wall, steps = rows[-1]["charts/wall_time"], rows[-1]["step"]
-        rates = chunk_rates(rows, args.chunk)
-        cells = [f"{r:.1f}" if r is not None else "–" for r in rates]
+    for run, metrics in records:
+        wall, steps = metrics[WALL_TIME].iloc[-1], metrics["step"].iloc[-1]
+        cells = [f"{r:.1f}" if r is not None else "–" for r in rates[run]]
         cells += [""] * (columns - len(cells))
-        print(f"| {run.name} | {describe_cpu(run)} | {steps:.0f} | {wall:.0f} s | {steps / wall:.1f} | "
-              + " | ".join(cells) + f" | {share(rows, 'charts/eval_time')} | "
-              f"{share(rows, 'charts/checkpoint_time')} |")
+        print(f"| {run.name} | {describe_machine(run)} | {steps:.0f} | {wall:.0f} s | {steps / wall:.1f} | "
+              + " | ".join(cells) + f" | {share(metrics, 'charts/eval_time')} | "
+              f"{share(metrics, 'charts/checkpoint_time')} |")
     return 0
 
 
