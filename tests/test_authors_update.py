@@ -19,6 +19,9 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 from unittest import mock
 
@@ -154,3 +157,15 @@ def test_the_buffers_serve_what_the_environment_and_the_demo_file_gave(tmp_path,
     assert served_e <= as_rows(demos.obs, demos.actions, demos.rewards, demos.next_obs, demos.terminals)
     assert served_m <= as_rows(obs, actions, rewards, next_obs, terminated)
     assert len(batch.obs) == TINY_PARAMS["batch_size"]
+
+
+def test_the_authors_run_names_a_missing_demo_file(tmp_path):
+    """``evidence/authors_runs/run.py`` without ``--demos`` looks in $HARNESS_DEMOS_DIR/opolo_expert;
+    an empty folder is a usage error naming it, before their code is touched."""
+    script = COMPARE.parents[1] / "authors_runs" / "run.py"
+    env = {**os.environ, "HARNESS_DEMOS_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, str(script), "--authors", str(tmp_path / "absent"), "--seed", "1",
+                           "--out", str(tmp_path / "out.csv")], env=env, capture_output=True, text=True)
+    assert done.returncode == 2
+    assert f"no *Hopper_scores_3500*.npz in {tmp_path / 'opolo_expert'}" in done.stderr
+    assert not list(tmp_path.glob("out.csv*"))

@@ -92,7 +92,11 @@ def main() -> None:
     if args.demos is None:
         from harness.demos.naming import resolve_demos_dir
 
-        args.demos = next((resolve_demos_dir(None) / "opolo_expert").glob("*Hopper_scores_3500*.npz"))
+        demos_dir = resolve_demos_dir(None) / "opolo_expert"
+        args.demos = next(demos_dir.glob("*Hopper_scores_3500*.npz"), None)
+        if args.demos is None:
+            parser.error(f"no *Hopper_scores_3500*.npz in {demos_dir}: pass --demos, or set HARNESS_DEMOS_DIR "
+                         "to the folder of the paper's demo sets")
     name = args.name or f"s{args.seed}"
 
     sys.modules["gym"] = types.SimpleNamespace(make=OldGymEnv)  # their `import gym`
