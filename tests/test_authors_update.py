@@ -167,5 +167,5 @@ def test_the_authors_run_names_a_missing_demo_file(tmp_path):
     done = subprocess.run([sys.executable, str(script), "--authors", str(tmp_path / "absent"), "--seed", "1",
                            "--out", str(tmp_path / "out.csv")], env=env, capture_output=True, text=True)
     assert done.returncode == 2
-    assert f"no *Hopper_scores_3500*.npz in {tmp_path / 'opolo_expert'}" in done.stderr
+    assert f"no expert demonstrations for Hopper-v5 in {tmp_path / 'opolo_expert'} (expected " in done.stderr
     assert not list(tmp_path.glob("out.csv*"))

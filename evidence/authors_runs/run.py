@@ -90,13 +90,15 @@ def main() -> None:
     parser.add_argument("--name", help="the run's name in the CSV (default: s<seed>)")
     args = parser.parse_args()
     if args.demos is None:
+        from harness.core.errors import HarnessError
+        from harness.core.tasks import get_task
+        from harness.demos.loading import find_demo_file
         from harness.demos.naming import resolve_demos_dir
 
-        demos_dir = resolve_demos_dir(None) / "opolo_expert"
-        args.demos = next(demos_dir.glob("*Hopper_scores_3500*.npz"), None)
-        if args.demos is None:
-            parser.error(f"no *Hopper_scores_3500*.npz in {demos_dir}: pass --demos, or set HARNESS_DEMOS_DIR "
-                         "to the folder of the paper's demo sets")
+        try:
+            args.demos = find_demo_file(resolve_demos_dir(None), get_task("Hopper-v5"), "expert")
+        except HarnessError as error:
+            parser.error(f"{error}: pass --demos, or set HARNESS_DEMOS_DIR to the folder of the paper's demo sets")
     name = args.name or f"s{args.seed}"
 
     sys.modules["gym"] = types.SimpleNamespace(make=OldGymEnv)  # their `import gym`
