@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import sys
 import tempfile
 import time
 from collections import defaultdict
@@ -83,7 +84,11 @@ def one_trial(args: argparse.Namespace, seed: int) -> dict[str, float]:
 
 
 def _worker(args: argparse.Namespace, seed: int, out: multiprocessing.Queue) -> None:
-    out.put((seed, one_trial(args, seed)))
+    # Every worker answers, a failed one with its error: the parent waits for one answer each.
+    try:
+        out.put((seed, one_trial(args, seed)))
+    except Exception as e:
+        out.put((seed, f"{type(e).__name__}: {e}"))
 
 
 def main() -> None:
@@ -110,6 +115,10 @@ def main() -> None:
     for p in processes:
         p.join()
     wall = time.perf_counter() - start
+    failed = {seed: error for seed, error in results.items() if isinstance(error, str)}
+    if failed:
+        sys.exit("\n".join(f"trial_time.py: the trial with seed {seed} failed: {error}"
+                           for seed, error in sorted(failed.items())))
 
     import torch
 
