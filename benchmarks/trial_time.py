@@ -25,6 +25,8 @@ import sys
 import tempfile
 import time
 from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 PAPER_TEXT = {"hidden": [256], "policy_loss": "raw", "be_policy": "best_k", "start_steps": 0,
@@ -83,14 +85,6 @@ def one_trial(args: argparse.Namespace, seed: int) -> dict[str, float]:
     return dict(seconds)
 
 
-def _worker(args: argparse.Namespace, seed: int, out: multiprocessing.Queue) -> None:
-    # Every worker answers, a failed one with its error: the parent waits for one answer each.
-    try:
-        out.put((seed, one_trial(args, seed)))
-    except Exception as e:
-        out.put((seed, f"{type(e).__name__}: {e}"))
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", choices=list(CONFIGS), default="paper_text")
@@ -104,18 +98,23 @@ def main() -> None:
     parser.add_argument("--checkpoint-every", type=int, default=10000)
     args = parser.parse_args()
 
-    context = multiprocessing.get_context("spawn")
-    queue = context.Queue()
     seeds = [10 * (k + 1) for k in range(args.concurrent)]
     start = time.perf_counter()
-    processes = [context.Process(target=_worker, args=(args, seed, queue)) for seed in seeds]
-    for p in processes:
-        p.start()
-    results = dict(queue.get() for _ in processes)
-    for p in processes:
-        p.join()
+    # One fresh process per trial, so that N trials run as a sweep's N workers do. A worker that
+    # raises sends its exception back; one killed by a signal breaks the pool, and every trial not
+    # yet answered then fails with BrokenProcessPool instead of being waited for.
+    with ProcessPoolExecutor(max_workers=args.concurrent, mp_context=multiprocessing.get_context("spawn"),
+                             max_tasks_per_child=1) as pool:
+        futures = {seed: pool.submit(one_trial, args, seed) for seed in seeds}
+        results, failed = {}, {}
+        for seed, future in futures.items():
+            try:
+                results[seed] = future.result()
+            except BrokenProcessPool:
+                failed[seed] = "its worker process died (killed by a signal or out of memory)"
+            except Exception as e:
+                failed[seed] = f"{type(e).__name__}: {e}"
     wall = time.perf_counter() - start
-    failed = {seed: error for seed, error in results.items() if isinstance(error, str)}
     if failed:
         sys.exit("\n".join(f"trial_time.py: the trial with seed {seed} failed: {error}"
                            for seed, error in sorted(failed.items())))
