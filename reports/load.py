@@ -61,6 +61,8 @@ PRETRAINED = "pretrain/eval_return"
 """the return of the policy an offline phase produced, before online training (every row repeats it)"""
 Q_MEAN = "losses/q_mean"
 """the critics' mean Q on their training batches, averaged over the updates since the last evaluation"""
+PROVENANCE_FIELDS = ("commit", "cpu", "cpu_flags", "torch")
+"""what a trial's provenance.json says it trained on (its resolved precision is the ``precision`` column)"""
 MAX_RETURN = 1e9
 """the largest magnitude of a logged return: 1000 steps of the largest reward a demonstration may
 hold; beyond it a value is an error, and would overflow the figures' arithmetic (1e308)"""
@@ -74,11 +76,11 @@ class SweepResults:
     """``sweep.json`` (empty when the file is missing)"""
     trials: pd.DataFrame
     """one row per trial: trial_id, algo, task, demos, seed, variant, method, label, status,
-    step, steps, precision (of the updates, from config.yaml), commit and cpu (the code version and CPU
-    of its training, from provenance.json: ``harness.core.provenance.summary``; None for a run made
-    before it was recorded), eval_every, eval_episodes,
-    evaluations, wall_time, pretrained_return (nan without an offline phase), largest_q_mean (the
-    largest logged ``Q_MEAN``; nan when not logged), error, overrides, params"""
+    step, steps, precision (of the updates, from config.yaml), commit, cpu, cpu_flags and torch (the code
+    version, the CPU, the flags that choose torch's kernels and torch's version of its training, from
+    provenance.json: ``harness.core.provenance.summary``; None for a run made before it was recorded),
+    eval_every, eval_episodes, evaluations, wall_time, pretrained_return (nan without an offline phase),
+    largest_q_mean (the largest logged ``Q_MEAN``; nan when not logged), error, overrides, params"""
     evals: pd.DataFrame
     """one row per evaluation: trial_id, method, label, algo, variant, task, demos, seed,
     step (as logged), x (aligned grid step), return, return_std"""
@@ -206,7 +208,8 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
     except (OSError, HarnessError) as e:
         segments = []
         errors.append(f"{PROVENANCE_FILE} unreadable ({e})")
-    row["commit"], row["cpu"] = (summary(segments, field) or None for field in ("commit", "cpu"))
+    for name in PROVENANCE_FIELDS:
+        row[name] = summary(segments, name) or None
     row["eval_every"] = run.get("eval_every")
     row["eval_episodes"] = run.get("eval_episodes")
     status: dict[str, Any] = {}
@@ -342,14 +345,14 @@ def load_sweep(path: str | Path) -> SweepResults:
 
 
 def provenance_counts(trials: pd.DataFrame) -> tuple[pd.Series, int]:
-    """How many of ``trials`` trained on each (commit, cpu), and how many recorded neither."""
+    """How many of ``trials`` trained on each (commit, cpu, cpu_flags, torch), and how many recorded none."""
     recorded = trials.dropna(subset=["commit"])
-    return recorded.groupby(["commit", "cpu"], dropna=False).size(), len(trials) - len(recorded)
+    return recorded.groupby(list(PROVENANCE_FIELDS), dropna=False).size(), len(trials) - len(recorded)
 
 
 def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     columns = ["trial_id", "algo", "task", "demos", "seed", "variant", "status", "step", "steps", "precision",
-               "commit", "cpu", "eval_every", "eval_episodes", "evaluations", "wall_time", "pretrained_return",
+               *PROVENANCE_FIELDS, "eval_every", "eval_episodes", "evaluations", "wall_time", "pretrained_return",
                "largest_q_mean", "error", "overrides", "params"]
     trials = pd.DataFrame([{k: r.get(k) for k in columns} for r in rows], columns=columns)
     trials["variant"] = trials["variant"].fillna(DEFAULT_VARIANT).astype(str)

@@ -105,9 +105,14 @@ PAGE_KEYS = {"name", "budget", "reduced", "steps", "created", "started", "git_co
 
 
 def trial_provenance(trials: pd.DataFrame) -> str:
-    """How many trials trained on each code version and CPU (their provenance.json)."""
+    """How many trials trained on each code version, CPU and torch (their provenance.json); each
+    trial's own are in the trials table."""
     groups, missing = provenance_counts(trials)
-    parts = [f"{commit} on {cpu if isinstance(cpu, str) else '?'}: {n}" for (commit, cpu), n in groups.items()]
+    def text(value: object) -> str:
+        return value if isinstance(value, str) else "?"
+
+    parts = [f"{commit} on {text(cpu)} (flags {text(flags)}; torch {text(torch)}): {n}"
+             for (commit, cpu, flags, torch), n in groups.items()]
     if missing:
         parts.append(f"not recorded (trained before provenance.json): {missing}")
     return "; ".join(parts)

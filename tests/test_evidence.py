@@ -188,7 +188,7 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     assert "not resolved" in block and "| redq_bc > redq | 3 / 3 |" in block
     assert "| asilfd > redq | 3 / 3 |" in block  # the chain's two ends
     assert "| step | asilfd | redq_lfd | redq_bc | redq |" in block  # the paper's order, best first
-    assert "| 100k | 1.03 / 1.03 [" in block
+    assert "| 100k | 1.03 [1.02, 1.04] |" in block  # the same t-interval as the 100k column, to 2 digits
     summary = text.split("## What reproduces and what does not, so far")[1].split("\n## ")[0]
     assert ("**Table 1 on Hopper-v5, 100k steps** (fidelity sweep; surpassing the basic reward 3500; ours: the "
             "seed mean, then each seed's own curve, No = never): asilfd (3 runs): paper at 180k, ours from 2.0k "
@@ -197,10 +197,11 @@ def test_fidelity_block_reports_checkpoints_thresholds_and_the_papers_orderings(
     assert "8 orderings are tested here, each at p ≤ 0.05 without a correction" in block
     assert ("redq (3 runs): paper never, ours never (per seed No / No / No). The paper's orderings, on each run's "
             "average normalised return over its evaluations, not on Table 1's steps (8 orderings tested in the "
-            "section, each at p ≤ 0.05 without a correction for testing several): asilfd > redq_lfd: holds;") in summary
+            "section, each at p ≤ 0.05 without a correction for testing several): asilfd > redq_lfd: holds (p 0.05, "
+            "lowest possible 0.05);") in summary
     # every 20k window of the paper text's budget, none fixed before the runs; 2 runs against 3: no verdict
     assert "no window was fixed before these runs" in summary
-    assert "0k–20k 350 (2 runs) against 3610 (3 runs), p 1.00: not resolved; 20k–40k" in summary
+    assert "0k–20k 350 (2 runs) against 3610 (3 runs), p 1.00, lowest possible 0.10: not resolved; 20k–40k" in summary
     paper = text.split("## The paper-text configuration")[1]
     assert "| 0k–20k | 3600 / 3610 / 3620 (3610) | 350 / 350 (350) |" in paper
     assert "| 40k–60k |" in paper and "| 60k–" not in paper
@@ -223,9 +224,14 @@ def test_each_trials_code_version_and_cpu_are_reported_where_recorded(tmp_path):
     cpu = segment["cpu"] + (f" ({segment['cpu_id']})" if segment["cpu_id"] else "")
     assert row["cpu"] == cpu and (row["commit"] == commit or segment["commit"] is None)
     text = evidence.render(tmp_path)
+    flags, torch = " ".join(segment["cpu_flags"]) or "none", segment["torch"]
+    assert row["cpu_flags"] == flags and row["torch"] == torch
     if segment["commit"] is not None:  # a git checkout
-        assert f"Code version and CPU of the 3 finished trials: 1 at `{commit}` on {cpu}; 2 trained " in text
-        assert f"{commit} on {cpu}: 1; not recorded" in dict(metadata(results))["trials' code and CPU"]
+        assert ("What the 3 finished trials trained on (`provenance.json`; a trial resumed on other code or another "
+                "CPU lists each, joined by +): 2 trained before runs recorded it") in text
+        assert f"| `asilfd-Hopper-v5-expert-s10` | `{commit}` | {cpu} | {flags} | {torch} | bf16 |" in text
+        assert (f"{commit} on {cpu} (flags {flags}; torch {torch}): 1; not recorded"
+                in dict(metadata(results))["trials' code and CPU"])
 
 
 def test_a_fidelity_trial_rerun_in_another_precision_sits_under_its_trial(tmp_path):
@@ -325,6 +331,20 @@ def test_baselines_without_an_asilfd_run_leave_the_figure4_claim_out(tmp_path):
         write_run(tmp_path / "baselines", f"dac_Hopper-v5_expert_s{seed}", seed, [100.0] * 15, algo="dac")
     text = evidence.render(tmp_path)
     assert "**Figure 4 at 30k**" not in text and "| dac | 10, 20, 30 |" in text
+
+
+def test_the_figure4_claim_gives_each_ordering_its_p_and_the_least_p_its_runs_allow(tmp_path):
+    copy_reference(tmp_path)
+    for seed in (10, 20, 30):
+        write_run(tmp_path / "check", f"asilfd_Hopper-v5_expert_fp32_s{seed}", seed, [1000.0 + seed] * 15)
+        write_run(tmp_path / "baselines", f"dac_Hopper-v5_expert_s{seed}", seed, [100.0 + seed] * 15, algo="dac")
+    for seed in (10, 20):  # above A-SILfD, but 3 against 2 runs cannot reach p 0.05
+        write_run(tmp_path / "baselines", f"awac_Hopper-v5_expert_s{seed}", seed, [2000.0] * 15, algo="awac")
+    text = evidence.render(tmp_path)
+    claim = next(line for line in text.splitlines() if line.startswith("- **Figure 4 at 30k**"))
+    assert "2 orderings tested, each by a one-sided Mann-Whitney test at p ≤ 0.05" in claim
+    assert "A-SILfD > X holds for dac (0.034, p 0.05, lowest possible 0.05)" in claim  # 120 ÷ 3500
+    assert "not resolved for awac (0.571, p 1.00, lowest possible 0.10)" in claim
 
 
 def test_bf16_runs_after_the_cache_fix_are_paired_with_the_runs_before_it(tmp_path):
@@ -530,7 +550,8 @@ def test_the_defaults_on_cheetah_and_ant_sit_beside_the_paper_text_trials_cut_at
     assert ("- **The authors' defaults against the paper-text configuration** (HalfCheetah-v5, default > paper text, "
             "mean evaluation return per window, 2 windows tested in the section, each at p ≤ 0.05 without a "
             "correction for testing several; every window was fixed before these runs): 0k–40k 6053 (3 runs) "
-            "against 5120 (3 runs), p 0.05: holds; 40k–80k 6093 (3 runs) against 5160 (3 runs), p 0.05: holds; "
+            "against 5120 (3 runs), p 0.05, lowest possible 0.05: holds; 40k–80k 6093 (3 runs) against 5160 (3 runs), "
+            "p 0.05, lowest possible 0.05: holds; "
             "surpass the basic reward 6000 by 80k: default 2.0k (2.0k / 2.0k / No), paper text No (No / No / No) "
             "(the paper's A-SILfD: 120k).") in summary
     assert "Ant-v5, default > paper text" not in summary

@@ -159,6 +159,8 @@ def summary(segments: list[dict[str, Any]], field: str) -> str:
             value = value[:7] + ("+dirty" if s.get("dirty") else "")
         if field == "cpu" and isinstance(value, str):
             value = describe_cpu(value, s.get("cpu_id"))
+        if isinstance(value, list):
+            value = " ".join(map(str, value)) or "none"
         text = "" if value is None else str(value)
         if text and text not in values:
             values.append(text)

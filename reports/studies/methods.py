@@ -14,6 +14,7 @@ from reports.load import DEFAULT_VARIANT, method_label
 from reports.studies.data import Evidence
 from reports.studies.study import Option, Schema, Study, is_task, source_check
 from reports.studies.tables import (
+    ORDERING_P,
     SMALL_SAMPLE_NOTE,
     Ordering,
     curve_table,
@@ -70,14 +71,17 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
     if not len(scores.get(first, ())):
         return []
     orderings = [Ordering(first, m, scores[first], scores[m]) for m in sorted(set(scores) - {first})]
-    groups = {v: [f"{o.b} ({o.scores_b.mean():.3f})" if o.ran else o.b for o in orderings if o.verdict == v]
+    groups = {v: [f"{o.b} ({o.scores_b.mean():.3f}, {o.p_text})" if o.ran else o.b
+                  for o in orderings if o.verdict == v]
               for v in ("holds", "reversed", "not resolved", "not run yet")}
+    tested = (f"{sum(o.ran for o in orderings)} orderings tested, each by a one-sided Mann-Whitney test at "
+              f"p ≤ {ORDERING_P} without a correction for testing several")
     above = [o.b for o in orderings if o.ran and o.scores_b.mean() > o.scores_a.mean()]
     name = method_label(first, DEFAULT_VARIANT)
     demos = ", ".join(sorted(frame["demos"].unique()))
     return [f"- **Figure 4 at {int(frame['budget'].max()) // 1000}k** ({task}, {demos} demos, normalised "
-            f"return over {window(*last)}; {name} {scores[first].mean():.3f}): the paper has {name} above every "
-            "method. "
+            f"return over {window(*last)}; {name} {scores[first].mean():.3f}; {tested}): the paper has {name} "
+            "above every method. "
             + "; ".join(f"{name} > X {v} for {', '.join(names)}" for v, names in groups.items() if names)
-            + "." + (f" Above {name} on average, the opposite of Figure 4 (see the verdicts above for "
-                     f"whether beyond noise): {', '.join(above)}." if above else "")]
+            + "." + (f" Above {name} on average, the opposite of Figure 4 (the verdicts say whether beyond "
+                     f"noise): {', '.join(above)}." if above else "")]

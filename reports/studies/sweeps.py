@@ -2,7 +2,7 @@
 
 - ``sweep``: per task, each method's normalised return at checkpoints (mean with its 95%
   t-interval and every seed's value), the steps after which its seed-mean curve, and each seed's
-  own, stays above thresholds (Table 1's smoothing and rule), the IQM / mean curves, and for each
+  own, stays above thresholds (Table 1's smoothing and rule), the mean curves with t-intervals, and for each
   of a ranking's orderings P(A > B) on the runs' average normalised return with its interval and a
   verdict. Options: ``name``, ``tasks``, ``ranking`` (best first), ``thresholds``,
   ``checkpoints``, ``curve_every``.
@@ -31,7 +31,7 @@ from harness.core.errors import HarnessError
 from harness.core.rundir import CONFIG_FILE
 from harness.core.tasks import TASKS
 from reports import stats
-from reports.load import FINISHED, Q_MEAN, SweepResults, ordered, provenance_counts
+from reports.load import FINISHED, Q_MEAN, SweepResults, ordered
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.runs import load_runs as load_run_dirs
 from reports.stats import smallest_p
@@ -53,6 +53,7 @@ from reports.studies.study import (
 )
 from reports.studies.tables import (
     ORDERING_P,
+    SMALL_SAMPLE_NOTE,
     Ordering,
     fmt,
     for_task,
@@ -122,17 +123,28 @@ def precision_note(results: SweepResults) -> list[str]:
 
 
 def provenance_note(results: SweepResults) -> list[str]:
-    """The code version and CPU each finished trial trained on (its provenance.json), where recorded."""
+    """What each finished trial trained on, from its provenance.json: the code version (``+dirty``
+    where tracked files had changed), the CPU with the flags that choose torch's kernels, torch's
+    version and the resolved precision; one line for the trials made before runs recorded it."""
     done = finished(results)
-    groups, missing = provenance_counts(done)
-    parts = [f"{n} at `{commit}` on {cpu}" for (commit, cpu), n in groups.items()]
-    if missing:
-        parts.append(f"{'all ' if not parts else ''}{missing} trained before runs recorded their code version and "
-                     "CPU (`provenance.json`; the folder's git history tells when each was committed)")
     if done.empty:
         return []
-    return [f"Code version and CPU of the {len(done)} finished trial{'s' * (len(done) != 1)}: " + "; ".join(parts)
-            + ".", ""]
+    recorded = done.dropna(subset=["commit"])
+    missing = len(done) - len(recorded)
+    head = (f"What the {len(done)} finished trial{'s' * (len(done) != 1)} trained on (`provenance.json`; a trial "
+            "resumed on other code or another CPU lists each, joined by +)")
+    unrecorded = "trained before runs recorded it (the folder's git history tells when each was committed)"
+    if not missing:
+        lines = [f"{head}:"]
+    elif len(recorded):
+        lines = [f"{head}: {missing} {unrecorded}; the others:"]
+    else:
+        lines = [f"{head}: all {missing} {unrecorded}."]
+    if len(recorded):
+        lines += ["", "| trial | commit | CPU | CPU flags | torch | precision |", "|---|---|---|---|---|---|"]
+        lines += [f"| `{r.trial_id}` | `{r.commit}` | {r.cpu or '?'} | {r.cpu_flags or '?'} | {r.torch or '?'} | "
+                  f"{r.precision or '?'} |" for r in recorded.sort_values(["task", "seed"]).itertuples()]
+    return [*lines, ""]
 
 
 def committed_report_block(results: SweepResults, name: str) -> list[str]:
@@ -214,7 +226,8 @@ def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
         pretrained, peak_q = (" / ".join(fmt(v) for v in runs[c]) for c in ("pretrained_return", "largest_q_mean"))
         lines.append(f"| {method} | {len(ids)} ({seeds}) | {pretrained} | {peak_q} | " + " | ".join(cells) + " |")
     lines += ["", f"The paper's orderings, on {ORDERING_SCORE} (the area under its curve ÷ the budget): "
-              "P(A > B) with a 95% bootstrap interval; "
+              "P(A > B) with a 95% percentile-bootstrap interval (with 3 runs a side it spans about what the "
+              "runs span and covers less than 95%: the verdict rests on the rank test); "
               f"\"holds\" when the interval is above 0.5 and a one-sided Mann-Whitney test gives p ≤ {ORDERING_P} "
               "(with 3 runs a side: only when every run of A beats every run of B), \"reversed\" the same the "
               "other way, else \"not resolved\".", "",
@@ -230,19 +243,22 @@ def task_block(study: Study, results: SweepResults, task: str) -> list[str]:
                      f"{o.scores_b.mean():.3f} | {p:.2f} [{lo:.2f}, {hi:.2f}] | {o.p_greater:.2f} | "
                      f"{smallest_p(len(o.scores_a), len(o.scores_b)):.2f} | {o.verdict} |")
     every = study.option("curve_every")
-    table = stats.curve_table(mine)
-    table = table[table["x"] % every == 0]
-    if not table.empty:
-        lines += ["", "Normalised return across finished runs, IQM / mean [95% CI of the mean], every "
-                  f"{every // 1000}k (steps every run of the method reached):", "",
+    per_method = {method: [curves[t].dropna() for t in done.loc[done["method"] == method, "trial_id"]]
+                  for method in methods}
+    reached = {method: set.intersection(*(set(run.index) for run in runs)) for method, runs in per_method.items()}
+    steps = sorted(int(x) for x in set().union(*reached.values()) if x % every == 0)
+    if steps:
+        lines += ["", f"Normalised return across finished runs, mean [95% t-interval over runs] ({SMALL_SAMPLE_NOTE}), "
+                  f"every {every // 1000}k (steps every run of the method reached):", "",
                   "| step | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
-        for x in sorted(set(table["x"])):
+        for x in steps:
             cells = []
             for method in methods:
-                rows = table[(table["method"] == method) & (table["x"] == x)].set_index("statistic")
-                cells.append("" if rows.empty else
-                             f"{rows.loc['IQM', 'estimate']:.2f} / {rows.loc['Mean', 'estimate']:.2f} "
-                             f"[{rows.loc['Mean', 'ci_low']:.2f}, {rows.loc['Mean', 'ci_high']:.2f}]")
+                if x not in reached[method]:
+                    cells.append("")
+                    continue
+                mean, lo, hi = stats.t_interval([run[x] for run in per_method[method]])
+                cells.append(f"{mean:.2f}" if np.isnan(lo) else f"{mean:.2f} [{lo:.2f}, {hi:.2f}]")
             lines.append(f"| {x // 1000}k | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
@@ -284,7 +300,8 @@ def summary_sweep(study: Study, evidence: Evidence) -> list[str]:
             ours_text = f"{'never' if ours_step is None else f'from {format_steps(ours_step)}'} (per seed {per_seed})"
             claims.append(f"{method} ({runs_text(len(ids))}): paper {paper}, ours {ours_text}"
                           + ("" if checkable or ours_step is not None else " (the paper's step is beyond the budget)"))
-        verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" for o in orderings(study, stats.run_scores(mine)))
+        verdicts = "; ".join(f"{o.a} > {o.b}: {o.verdict}" + (f" ({o.p_text})" if o.ran else "")
+                             for o in orderings(study, stats.run_scores(mine)))
         lines.append(f"- **Table 1 on {task}, {budget // 1000}k steps** ({study.option('name')}; surpassing the "
                      f"basic reward {TASKS[task].basic_reward:g}; ours: the seed mean, then each seed's own curve, "
                      "No = never): " + "; ".join(claims) + f". The paper's orderings, on {ORDERING_SCORE}, not on "
@@ -411,7 +428,7 @@ def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
     if horizon is None:
         return None
     tasks = study.option("tasks")
-    lines = [study.prose(horizon=format_steps(horizon)), ""]
+    lines = [study.prose(horizon=format_steps(horizon)), "", *provenance_note(evidence.sweep(study.folder))]
     for task in tasks:
         sides = task_sides(study, evidence, task, horizon)
         if len(tasks) > 1:
@@ -451,7 +468,7 @@ def summary_windows(study: Study, evidence: Evidence) -> list[str]:
             if len(a_means) and len(b_means):
                 o = Ordering(a.name, b.name, a_means.to_numpy(), b_means.to_numpy())
                 tests.append(f"{window(lo, hi)} {fmt(a_means.mean())} ({runs_text(len(a_means))}) against "
-                             f"{fmt(b_means.mean())} ({runs_text(len(b_means))}), p {o.p_greater:.2f}: {o.verdict}")
+                             f"{fmt(b_means.mean())} ({runs_text(len(b_means))}), {o.p_text}: {o.verdict}")
         surpass = ([f"surpass the basic reward {TASKS[task].basic_reward:g} by {format_steps(horizon)}: {a.name} "
                     f"{surpass_by(a, task)}, {b.name} {surpass_by(b, task)} (the paper's A-SILfD: "
                     f"{paper_asilfd_step(task)})"] if study.option("surpass") else [])

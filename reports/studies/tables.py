@@ -22,7 +22,7 @@ from scipy.stats import mannwhitneyu
 
 from harness.core.tasks import TASKS
 from reports.load import SweepResults
-from reports.stats import probability_of_improvement, t_interval, welch_interval
+from reports.stats import probability_of_improvement, smallest_p, t_interval, welch_interval
 from reports.studies.study import Study, StudyError, Window
 
 GRID = 2000
@@ -118,6 +118,12 @@ class Ordering:
     @cached_property
     def p_greater(self) -> float:
         return self.rank_test("greater")
+
+    @property
+    def p_text(self) -> str:
+        """The one-sided p beside the least p these numbers of runs can give: at 3 runs a side p 0.05
+        is complete separation, and at 1 or 2 runs against 3 no result can reach 0.05."""
+        return f"p {self.p_greater:.2f}, lowest possible {smallest_p(len(self.scores_a), len(self.scores_b)):.2f}"
 
     @property
     def verdict(self) -> str:
