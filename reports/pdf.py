@@ -33,7 +33,15 @@ from reports.load import (
     provenance_counts,
 )
 from reports.runs import config_page, config_table
-from reports.table1 import PAPER_NOTE, SMOOTHING_RULE, partial_note, table1, table1_markdown, table1_wide
+from reports.table1 import (
+    PAPER_NOTE,
+    PER_SEED_NOTE,
+    SMOOTHING_RULE,
+    partial_note,
+    table1,
+    table1_markdown,
+    table1_wide,
+)
 
 LIST_LIMIT = 14  # failed / missing trials listed by name on the metadata page
 
@@ -206,7 +214,7 @@ def table_page(table: pd.DataFrame) -> Figure:
     fig.text(0.5, 0.965, "Table 1: evaluated performance / surpass the basic reward (ours beside the paper's)",
              ha="center", fontsize=13, weight="bold")
     demos_sets = ordered(table["demos"], DEMOS_ORDER)
-    notes = [SMOOTHING_RULE, PAPER_NOTE] + ([partial_note(table)] if partial_note(table) else [])
+    notes = [SMOOTHING_RULE, PAPER_NOTE, PER_SEED_NOTE] + ([partial_note(table)] if partial_note(table) else [])
     note_lines = [line for n in notes for line in textwrap.wrap(n, 175)]
     bottom = 0.03 + 0.02 * len(note_lines)
     header, gap = 1.8, 0.045  # header row height in row units; space for each block's title

@@ -119,7 +119,8 @@ def table1(results: SweepResults, basic_rewards: dict[str, float] | None = None)
         row["paper"] = f"{paper[0]:.2f}/{format_steps(paper[1])}" if paper else ""
         if evals.empty:
             rows.append({**row, "at_step": math.nan, "final_return": math.nan, "performance": math.nan,
-                         "surpass_step": math.nan, "ours": "missing"})
+                         "surpass_step": math.nan, "ours": "missing", "seeds": "", "performance_per_seed": "",
+                         "surpass_per_seed": ""})
             continue
         curve = seed_mean_curve(evals)
         # the range every seed with data reached: up to the earliest last evaluation among seeds
@@ -130,9 +131,18 @@ def table1(results: SweepResults, basic_rewards: dict[str, float] | None = None)
         final = float(common["mean"].iloc[-1])
         step = surpass_step(common["x"].to_numpy(), common["mean"].to_numpy(), basic[task])
         performance = final / basic[task]
+        # each seed's own curve by the same rules, to the same end: the spread behind the seed mean
+        per_seed = seed_curves(evals)
+        per_seed = per_seed[per_seed.index <= common["x"].iloc[-1]]
         rows.append({**row, "at_step": int(common["x"].iloc[-1]), "final_return": final,
                      "performance": performance, "surpass_step": math.nan if step is None else step,
-                     "ours": f"{performance:.2f}/{format_steps(step)}"})
+                     "ours": f"{performance:.2f}/{format_steps(step)}",
+                     "seeds": " / ".join(str(seed) for seed in per_seed.columns),
+                     "performance_per_seed": " / ".join(f"{per_seed[seed].dropna().iloc[-1] / basic[task]:.2f}"
+                                                        for seed in per_seed.columns),
+                     "surpass_per_seed": " / ".join(
+                         format_steps(surpass_step(curve.index.to_numpy(), curve.to_numpy(), basic[task]))
+                         for curve in (per_seed[seed].dropna() for seed in per_seed.columns))})
     frame = pd.DataFrame(rows)
     order = sorted({(m, a, v) for m, a, v in zip(frame["method"], frame["algo"], frame["variant"])},
                    key=lambda t: method_sort_key(t[1], t[2]))
@@ -178,11 +188,19 @@ def table1_markdown(table: pd.DataFrame) -> str:
                   "| basic reward | " + " | ".join(f"{basic[t]:.0f} | {basic[t]:.0f}" for t in tasks) + " |"]
         for label, row in wide.iterrows():
             lines.append(f"| {label} | " + " | ".join(str(v) for v in row.to_numpy()) + " |")
+        part = table[(table["demos"] == demos) & (table["seeds"] != "")]
+        lines += ["", "Each seed's own curve by the same rules (the seed mean above is not the mean of these):", "",
+                  "| method | task | seeds | evaluated performance per seed | surpass step per seed |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {r.label} | {r.task} | {r.seeds} | {r.performance_per_seed} | {r.surpass_per_seed} |"
+                  for r in part.itertuples()]
         lines.append("")
     note = partial_note(table)
     lines += [SMOOTHING_RULE, "", PAPER_NOTE] + ([note] if note else [])
     return "\n".join(lines) + "\n"
 
 
+PER_SEED_NOTE = ("Each seed's own evaluated performance and surpass step, by the same rules: table1.md and "
+                 "table1.csv (performance_per_seed, surpass_per_seed).")
 PAPER_NOTE = ("Paper values: Table 1 of the paper (v2 tasks, 500k steps, seeds 10/20/30; the paper does not "
               "state the demo set, the paper_table1 sweep uses expert demos). 'Ours' at this sweep's budget.")

@@ -20,7 +20,7 @@ from harness.core.errors import HarnessError
 from harness.core.tasks import TASKS
 from reports import stats
 from reports.load import grid_step, load_sweep, resolve_sweep
-from reports.table1 import format_steps, seed_mean_curve, smooth, surpass_step, table1
+from reports.table1 import format_steps, seed_mean_curve, smooth, surpass_step, table1, table1_markdown
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = {"hidden": [16, 16], "num_critics": 2, "start_steps": 100, "batch_size": 32}
@@ -225,6 +225,26 @@ def recompute_table1(sweep_dir: Path, basic: dict[str, float]) -> dict[tuple[str
     return out
 
 
+def recompute_per_seed(sweep_dir: Path, basic: dict[str, float]) -> dict[tuple[str, str], tuple[str, str]]:
+    """Table 1's two numbers on each seed's own curve, independently of reports/: per (method, task),
+    "a / b / c" of the final return ÷ basic reward and of the surpass step, seeds in order."""
+    per_seed: dict[tuple[str, str], dict[int, tuple[str, str]]] = {}
+    for trial in sorted((sweep_dir / "trials").iterdir()):
+        meta = json.loads((trial / "trial.json").read_text())
+        with open(trial / "metrics.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        xs = [STEPS if i == len(rows) - 1 else EVAL_EVERY * (int(r["step"]) // EVAL_EVERY) for i, r in enumerate(rows)]
+        values = [float(r["eval/return_mean"]) for r in rows]
+        smoothed = [sum(values[max(0, i - 4):i + 1]) / len(values[max(0, i - 4):i + 1]) for i in range(len(values))]
+        task = meta["task"]
+        first = next((i for i in range(len(values)) if all(v > basic[task] for v in smoothed[i:])), None)
+        key = (meta["algo"] + ("" if meta["variant"] == "default" else f" [{meta['variant']}]"), task)
+        per_seed.setdefault(key, {})[int(meta["seed"])] = (f"{values[-1] / basic[task]:.2f}",
+                                                            format_steps(None if first is None else xs[first]))
+    return {key: tuple(" / ".join(by_seed[s][k] for s in sorted(by_seed)) for k in (0, 1))
+            for key, by_seed in per_seed.items()}
+
+
 def test_report_of_a_real_tiny_sweep(sweep_dir, tmp_path):
     out = tmp_path / "out" / "report.pdf"
     result = build("tiny", sweep_dir.parent, out)
@@ -271,6 +291,11 @@ def test_report_of_a_real_tiny_sweep(sweep_dir, tmp_path):
         performance, surpass = expected[(row.method, row.task)]
         assert row.performance == pytest.approx(performance, rel=1e-9)
         assert (None if pd.isna(row.surpass_step) else int(row.surpass_step)) == surpass, row.method
+    per_seed = recompute_per_seed(sweep_dir, {**basic, **lowered})
+    assert any(step != "No" for row in ours.itertuples() for step in row.surpass_per_seed.split(" / "))
+    for row in ours.itertuples():  # the spread behind the seed mean: each seed's own curve, same rules
+        assert (row.performance_per_seed, row.surpass_per_seed) == per_seed[(row.method, row.task)], row.method
+        assert f"| {row.label} | {row.task} | {row.seeds} | {row.performance_per_seed} |" in table1_markdown(ours)
 
     # the statistics: one row per method and score, A-SILfD compared with everything else
     aggregate = pd.read_csv(folder / "statistics_aggregate.csv")
