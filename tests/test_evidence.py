@@ -311,6 +311,21 @@ def test_every_reference_file_is_pooled_and_the_hand_noted_run_is_also_left_out(
     assert "Without the hand-noted run s10a" in text and "| runs ours / authors, fully logged |" in text
 
 
+def test_our_runs_beside_the_authors_name_what_they_trained_on(tmp_path):
+    from harness.core.provenance import read_provenance, record_segment, summary
+
+    copy_reference(tmp_path)
+    write_run(tmp_path / "check", "h_fp32_10", 10, [300.0] * 15)
+    write_run(tmp_path / "check", "h_fp32_20", 20, [500.0] * 15)
+    record_segment(tmp_path / "check" / "h_fp32_20", 0, "fp32", 1, "cpu")
+    segments = read_provenance(tmp_path / "check" / "h_fp32_20")
+    commit, cpu, flags, torch = (summary(segments, name) for name in ("commit", "cpu", "cpu_flags", "torch"))
+    text = evidence.render(tmp_path).split("## Our A-SILfD against the authors' code")[1]
+    if commit:  # a git checkout
+        assert (f"What our runs trained on (`provenance.json`): `h_fp32_20` at `{commit}` on {cpu} (flags {flags}; "
+                f"torch {torch}; fp32); the other 1 trained before runs recorded it.") in text
+
+
 def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differs(tmp_path):
     copy_reference(tmp_path)
     write_run(tmp_path / "check", "d10", 10, [300.0] * 15)

@@ -21,6 +21,7 @@ from reports.studies.tables import (
     comparison_table,
     curve_table,
     fmt,
+    provenance_line,
     window,
     window_comparisons,
 )
@@ -72,7 +73,7 @@ def hand_noted_block(ours: pd.DataFrame, reference: pd.DataFrame, study: Study) 
 def render(study: Study, evidence: Evidence) -> list[str]:
     mine, reference = ours(study, evidence), theirs(study, evidence)
     seeds = ", ".join(map(str, sorted(mine["seed"].unique()))) or "none finished yet"
-    return [study.prose(seeds=seeds, theirs=theirs_text(study, reference)), "",
+    return [study.prose(seeds=seeds, theirs=theirs_text(study, reference)), "", *provenance_line(mine, "our runs"),
             *comparison_table([("ours", mine), ("authors", reference)], study.windows), "",
             *hand_noted_block(mine, reference, study),
             *curve_table([("ours", mine), ("authors", reference)]), "",

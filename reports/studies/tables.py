@@ -162,6 +162,21 @@ def mean_cell(values: np.ndarray) -> str:
     return f"{mean:.3f} [{lo:.3f}, {hi:.3f}] ({per_run})"
 
 
+def provenance_line(frame: pd.DataFrame, whose: str) -> list[str]:
+    """What the runs of ``frame`` trained on, from their provenance.json: the runs sharing a code
+    version, CPU, CPU flags, torch and precision named together; those made before runs recorded it
+    counted."""
+    runs = frame.drop_duplicates("run")
+    recorded = runs.dropna(subset=["commit"])
+    fields = ["commit", "cpu", "cpu_flags", "torch", "precision"]
+    parts = [f"{', '.join(f'`{r}`' for r in group['run'])} at `{commit}` on {cpu} (flags {flags}; torch {torch}; "
+             f"{precision})" for (commit, cpu, flags, torch, precision), group in recorded.groupby(fields, sort=False)]
+    if len(runs) > len(recorded):
+        parts.append(f"{'all ' if recorded.empty else 'the other '}{len(runs) - len(recorded)} trained before runs "
+                     "recorded it")
+    return [f"What {whose} trained on (`provenance.json`): " + "; ".join(parts) + ".", ""] if parts else []
+
+
 def missing(groups: Sequence[tuple[str, pd.DataFrame]]) -> list[str]:
     """A line for each group with no finished run (so a partial RESULTS.md says what it lacks)."""
     return [f"Not run yet: no finished run of *{name}*." for name, frame in groups if frame.empty]
