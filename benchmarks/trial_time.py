@@ -100,18 +100,22 @@ def main() -> None:
 
     seeds = [10 * (k + 1) for k in range(args.concurrent)]
     start = time.perf_counter()
-    # One fresh process per trial, so that N trials run as a sweep's N workers do. A worker that
-    # raises sends its exception back; one killed by a signal breaks the pool, and every trial not
-    # yet answered then fails with BrokenProcessPool instead of being waited for.
+    # One process per trial, so that N trials run as a sweep's N workers do. A worker that raises
+    # sends its exception back; one killed by a signal breaks the pool, and every trial not yet
+    # answered then fails with BrokenProcessPool instead of being waited for.
+    # Python 3.10 has no max_tasks_per_child: there N workers share the N trials, one each unless a
+    # trial ends before another worker has started.
+    fresh = {"max_tasks_per_child": 1} if sys.version_info >= (3, 11) else {}
     with ProcessPoolExecutor(max_workers=args.concurrent, mp_context=multiprocessing.get_context("spawn"),
-                             max_tasks_per_child=1) as pool:
+                             **fresh) as pool:
         futures = {seed: pool.submit(one_trial, args, seed) for seed in seeds}
         results, failed = {}, {}
         for seed, future in futures.items():
             try:
                 results[seed] = future.result()
             except BrokenProcessPool:
-                failed[seed] = "its worker process died (killed by a signal or out of memory)"
+                # one dead worker ends every trial not yet answered, its own or another's
+                failed[seed] = "a worker process died (killed by a signal or out of memory), ending this trial"
             except Exception as e:
                 failed[seed] = f"{type(e).__name__}: {e}"
     wall = time.perf_counter() - start

@@ -344,10 +344,20 @@ def load_sweep(path: str | Path) -> SweepResults:
     return SweepResults(name, path, meta, trials, evals_frame(trials, evals))
 
 
+UNRECORDED = "trained before runs recorded it"
+"""what a run without provenance.json is said to have done"""
+
+
+def split_by_provenance(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """The rows whose provenance.json names their code, and how many were made before runs wrote one."""
+    recorded = frame.dropna(subset=["commit"])
+    return recorded, len(frame) - len(recorded)
+
+
 def provenance_counts(trials: pd.DataFrame) -> tuple[pd.Series, int]:
     """How many of ``trials`` trained on each (commit, cpu, cpu_flags, torch), and how many recorded none."""
-    recorded = trials.dropna(subset=["commit"])
-    return recorded.groupby(list(PROVENANCE_FIELDS), dropna=False).size(), len(trials) - len(recorded)
+    recorded, missing = split_by_provenance(trials)
+    return recorded.groupby(list(PROVENANCE_FIELDS), dropna=False).size(), missing
 
 
 def trials_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:

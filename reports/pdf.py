@@ -112,14 +112,15 @@ PAGE_KEYS = {"name", "budget", "reduced", "steps", "created", "started", "git_co
 """sweep.json keys the metadata page shows (the others go to metadata.csv / .md only)"""
 
 
+def _known(value: object) -> str:
+    return value if isinstance(value, str) else "?"
+
+
 def trial_provenance(trials: pd.DataFrame) -> str:
     """How many trials trained on each code version, CPU and torch (their provenance.json); each
     trial's own are in the trials table."""
     groups, missing = provenance_counts(trials)
-    def text(value: object) -> str:
-        return value if isinstance(value, str) else "?"
-
-    parts = [f"{commit} on {text(cpu)} (flags {text(flags)}; torch {text(torch)}): {n}"
+    parts = [f"{commit} on {_known(cpu)} (flags {_known(flags)}; torch {_known(torch)}): {n}"
              for (commit, cpu, flags, torch), n in groups.items()]
     if missing:
         parts.append(f"not recorded (trained before provenance.json): {missing}")
@@ -155,7 +156,7 @@ def metadata(results: SweepResults, everything: bool = False) -> list[tuple[str,
         ("trials", f"{len(trials)}: " + ", ".join(f"{n} {s}" for s, n in counts.items())),
         ("created", str(_first(meta, "created", "started") or "not recorded")),
         ("git commit", str(_first(meta, "git_commit", "commit", "git") or "not recorded")),
-        ("trials' code and CPU", trial_provenance(trials)),
+        ("trials' code, CPU and torch", trial_provenance(trials)),
         ("wall time", f"sweep {_seconds(_first(meta, 'wall_time', 'wall_time_s'))}; trials' training time summed "
                       f"{_seconds(trials['wall_time'].sum(min_count=1))}"),
         ("hardware", _inline(_first(meta, "hardware") or "not recorded")),

@@ -189,7 +189,8 @@ def table1_markdown(table: pd.DataFrame) -> str:
         for label, row in wide.iterrows():
             lines.append(f"| {label} | " + " | ".join(str(v) for v in row.to_numpy()) + " |")
         part = table[(table["demos"] == demos) & (table["seeds"] != "")]
-        lines += ["", "Each seed's own curve by the same rules (the seed mean above is not the mean of these):", "",
+        lines += ["", "Each seed's own curve by the same rules (the seed mean's performance is the mean of these; its "
+                  "surpass step, on the smoothed seed mean, is not):", "",
                   "| method | task | seeds | evaluated performance per seed | surpass step per seed |",
                   "|---|---|---|---|---|"]
         lines += [f"| {r.label} | {r.task} | {r.seeds} | {r.performance_per_seed} | {r.surpass_per_seed} |"

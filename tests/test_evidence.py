@@ -220,18 +220,17 @@ def test_each_trials_code_version_and_cpu_are_reported_where_recorded(tmp_path):
     results = load_sweep(tmp_path / "fidelity")
     row = results.trials.set_index("trial_id").loc["asilfd-Hopper-v5-expert-s10"]
     segment = json.loads((trials / "asilfd-Hopper-v5-expert-s10" / "provenance.json").read_text())["segments"][0]
-    commit = (segment["commit"] or "")[:7] + ("+dirty" if segment["dirty"] else "")
+    commit = (segment["commit"][:7] + ("+dirty" if segment["dirty"] else "") if segment["commit"]
+              else f"version {segment['version']}")  # an installed package names its version
     cpu = segment["cpu"] + (f" ({segment['cpu_id']})" if segment["cpu_id"] else "")
-    assert row["cpu"] == cpu and (row["commit"] == commit or segment["commit"] is None)
-    text = evidence.render(tmp_path)
     flags, torch = " ".join(segment["cpu_flags"]) or "none", segment["torch"]
-    assert row["cpu_flags"] == flags and row["torch"] == torch
-    if segment["commit"] is not None:  # a git checkout
-        assert ("What the 3 finished trials trained on (`provenance.json`; a trial resumed on other code or another "
-                "CPU lists each, joined by +): 2 trained before runs recorded it") in text
-        assert f"| `asilfd-Hopper-v5-expert-s10` | `{commit}` | {cpu} | {flags} | {torch} | bf16 |" in text
-        assert (f"{commit} on {cpu} (flags {flags}; torch {torch}): 1; not recorded"
-                in dict(metadata(results))["trials' code and CPU"])
+    assert (row["commit"], row["cpu"], row["cpu_flags"], row["torch"]) == (commit, cpu, flags, torch)
+    text = evidence.render(tmp_path)
+    assert ("What the 3 finished trials trained on (`provenance.json`; a trial resumed on other code or another "
+            "CPU lists each, joined by +): 2 trained before runs recorded it") in text
+    assert f"| `asilfd-Hopper-v5-expert-s10` | `{commit}` | {cpu} | {flags} | {torch} | bf16 |" in text
+    assert (f"{commit} on {cpu} (flags {flags}; torch {torch}): 1; not recorded"
+            in dict(metadata(results))["trials' code, CPU and torch"])
 
 
 def test_a_fidelity_trial_rerun_in_another_precision_sits_under_its_trial(tmp_path):
@@ -320,10 +319,10 @@ def test_our_runs_beside_the_authors_name_what_they_trained_on(tmp_path):
     record_segment(tmp_path / "check" / "h_fp32_20", 0, "fp32", 1, "cpu")
     segments = read_provenance(tmp_path / "check" / "h_fp32_20")
     commit, cpu, flags, torch = (summary(segments, name) for name in ("commit", "cpu", "cpu_flags", "torch"))
+    assert commit  # a git commit, or the installed package's version
     text = evidence.render(tmp_path).split("## Our A-SILfD against the authors' code")[1]
-    if commit:  # a git checkout
-        assert (f"What our runs trained on (`provenance.json`): `h_fp32_20` at `{commit}` on {cpu} (flags {flags}; "
-                f"torch {torch}; fp32); the other 1 trained before runs recorded it.") in text
+    assert (f"What our runs trained on (`provenance.json`): `h_fp32_20` at `{commit}` on {cpu} (flags {flags}; "
+            f"torch {torch}; fp32); the other 1 trained before runs recorded it.") in text
 
 
 def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differs(tmp_path):
@@ -357,9 +356,9 @@ def test_the_figure4_claim_gives_each_ordering_its_p_and_the_least_p_its_runs_al
         write_run(tmp_path / "baselines", f"awac_Hopper-v5_expert_s{seed}", seed, [2000.0] * 15, algo="awac")
     text = evidence.render(tmp_path)
     claim = next(line for line in text.splitlines() if line.startswith("- **Figure 4 at 30k**"))
-    assert "2 orderings tested, each by a one-sided Mann-Whitney test at p ≤ 0.05" in claim
-    assert "A-SILfD > X holds for dac (0.034, p 0.05, lowest possible 0.05)" in claim  # 120 ÷ 3500
-    assert "not resolved for awac (0.571, p 1.00, lowest possible 0.10)" in claim
+    assert "2 orderings tested, each holding where a one-sided Mann-Whitney test gives p ≤ 0.05 and P(A > B)" in claim
+    assert "A-SILfD > X holds for dac (mean 0.034, p 0.05, lowest possible 0.05)" in claim  # 120 ÷ 3500
+    assert "not resolved for awac (mean 0.571, p 1.00, lowest possible 0.10)" in claim
 
 
 def test_bf16_runs_after_the_cache_fix_are_paired_with_the_runs_before_it(tmp_path):

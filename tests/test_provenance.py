@@ -53,6 +53,10 @@ def test_summary_shortens_commits_and_marks_a_dirty_tree():
     segments = [{"commit": "a" * 40, "dirty": False}, {"commit": "b" * 40, "dirty": True}, {"commit": None}]
     assert provenance.summary(segments, "commit") == "aaaaaaa + bbbbbbb+dirty"
     assert provenance.summary([], "cpu") == ""
+    # an installed package, no checkout: its version names the code
+    assert provenance.summary([{"commit": None, "version": "0.1.0"}], "commit") == "version 0.1.0"
+    assert provenance.summary([{"cpu_flags": ["avx2", "avx512_bf16"]}, {"cpu_flags": []}], "cpu_flags") == (
+        "avx2 avx512_bf16 + none")
 
 
 def test_a_cpu_is_told_apart_by_its_family_and_model_where_they_are_recorded(tmp_path):

@@ -57,4 +57,4 @@ def test_a_worker_killed_by_a_signal_ends_the_benchmark(tmp_path):
         server.close()
     held.close()
     assert proc.returncode != 0
-    assert "the trial with seed 10 failed: its worker process died" in stderr
+    assert "the trial with seed 10 failed: a worker process died" in stderr

@@ -157,6 +157,8 @@ def summary(segments: list[dict[str, Any]], field: str) -> str:
         value = s.get(field)
         if field == "commit" and isinstance(value, str):
             value = value[:7] + ("+dirty" if s.get("dirty") else "")
+        elif field == "commit" and s.get("version"):
+            value = f"version {s['version']}"  # an installed package: no checkout to name
         if field == "cpu" and isinstance(value, str):
             value = describe_cpu(value, s.get("cpu_id"))
         if isinstance(value, list):

@@ -73,10 +73,10 @@ def hand_noted_block(ours: pd.DataFrame, reference: pd.DataFrame, study: Study) 
 def render(study: Study, evidence: Evidence) -> list[str]:
     mine, reference = ours(study, evidence), theirs(study, evidence)
     seeds = ", ".join(map(str, sorted(mine["seed"].unique()))) or "none finished yet"
-    return [study.prose(seeds=seeds, theirs=theirs_text(study, reference)), "", *provenance_line(mine, "our runs"),
+    return [study.prose(seeds=seeds, theirs=theirs_text(study, reference)), "",
             *comparison_table([("ours", mine), ("authors", reference)], study.windows), "",
             *hand_noted_block(mine, reference, study),
-            *curve_table([("ours", mine), ("authors", reference)]), "",
+            *curve_table([("ours", mine), ("authors", reference)]), "", *provenance_line(mine, "our runs"),
             *([study.prose("notes", their_runs=reference["run"].nunique(), their_seeds=reference["seed"].nunique()), ""]
               if study.notes else [])]
 

@@ -71,11 +71,11 @@ def summary(study: Study, evidence: Evidence) -> list[str]:
     if not len(scores.get(first, ())):
         return []
     orderings = [Ordering(first, m, scores[first], scores[m]) for m in sorted(set(scores) - {first})]
-    groups = {v: [f"{o.b} ({o.scores_b.mean():.3f}, {o.p_text})" if o.ran else o.b
+    groups = {v: [f"{o.b} (mean {o.scores_b.mean():.3f}, {o.p_text})" if o.ran else o.b
                   for o in orderings if o.verdict == v]
               for v in ("holds", "reversed", "not resolved", "not run yet")}
-    tested = (f"{sum(o.ran for o in orderings)} orderings tested, each by a one-sided Mann-Whitney test at "
-              f"p ≤ {ORDERING_P} without a correction for testing several")
+    tested = (f"{sum(o.ran for o in orderings)} orderings tested, each holding where a one-sided Mann-Whitney test "
+              f"gives p ≤ {ORDERING_P} and P(A > B)'s interval is above 0.5, without a correction for testing several")
     above = [o.b for o in orderings if o.ran and o.scores_b.mean() > o.scores_a.mean()]
     name = method_label(first, DEFAULT_VARIANT)
     demos = ", ".join(sorted(frame["demos"].unique()))

@@ -31,7 +31,7 @@ from harness.core.errors import HarnessError
 from harness.core.rundir import CONFIG_FILE
 from harness.core.tasks import TASKS
 from reports import stats
-from reports.load import FINISHED, Q_MEAN, SweepResults, ordered
+from reports.load import FINISHED, Q_MEAN, UNRECORDED, SweepResults, ordered, split_by_provenance
 from reports.pdf import CURVES_FIGURE, REPORT_PDF, TRIALS_TABLE
 from reports.runs import load_runs as load_run_dirs
 from reports.stats import smallest_p
@@ -122,18 +122,17 @@ def precision_note(results: SweepResults) -> list[str]:
             "(why: `evidence/README.md`).", ""]
 
 
-def provenance_note(results: SweepResults) -> list[str]:
-    """What each finished trial trained on, from its provenance.json: the code version (``+dirty``
-    where tracked files had changed), the CPU with the flags that choose torch's kernels, torch's
-    version and the resolved precision; one line for the trials made before runs recorded it."""
+def provenance_note(results: SweepResults, whose: str = "") -> list[str]:
+    """What each finished trial (of the ``whose`` side) trained on, from its provenance.json: the code
+    version (``+dirty`` where tracked files had changed), the CPU with the flags that choose torch's
+    kernels, torch's version and the resolved precision; a count of those made before runs recorded it."""
     done = finished(results)
     if done.empty:
         return []
-    recorded = done.dropna(subset=["commit"])
-    missing = len(done) - len(recorded)
-    head = (f"What the {len(done)} finished trial{'s' * (len(done) != 1)} trained on (`provenance.json`; a trial "
-            "resumed on other code or another CPU lists each, joined by +)")
-    unrecorded = "trained before runs recorded it (the folder's git history tells when each was committed)"
+    recorded, missing = split_by_provenance(done)
+    head = (f"What the {len(done)} finished {whose + ' ' if whose else ''}trial{'s' * (len(done) != 1)} trained on "
+            "(`provenance.json`; a trial resumed on other code or another CPU lists each, joined by +)")
+    unrecorded = f"{UNRECORDED} (the folder's git history tells when each was committed)"
     if not missing:
         lines = [f"{head}:"]
     elif len(recorded):
@@ -428,7 +427,7 @@ def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
     if horizon is None:
         return None
     tasks = study.option("tasks")
-    lines = [study.prose(horizon=format_steps(horizon)), "", *provenance_note(evidence.sweep(study.folder))]
+    lines = [study.prose(horizon=format_steps(horizon)), ""]
     for task in tasks:
         sides = task_sides(study, evidence, task, horizon)
         if len(tasks) > 1:
@@ -447,7 +446,7 @@ def render_windows(study: Study, evidence: Evidence) -> list[str] | None:
                          f"the paper's A-SILfD: {paper_asilfd_step(task)} | "
                          + " | ".join(surpass_by(one, task) for one in sides) + " |")
         lines.append("")
-    return lines
+    return [*lines, *provenance_note(evidence.sweep(study.folder), study.option("name"))]
 
 
 def summary_windows(study: Study, evidence: Evidence) -> list[str]:

@@ -21,7 +21,7 @@ import pandas as pd
 from scipy.stats import mannwhitneyu
 
 from harness.core.tasks import TASKS
-from reports.load import SweepResults
+from reports.load import UNRECORDED, SweepResults, split_by_provenance
 from reports.stats import probability_of_improvement, smallest_p, t_interval, welch_interval
 from reports.studies.study import Study, StudyError, Window
 
@@ -166,14 +166,13 @@ def provenance_line(frame: pd.DataFrame, whose: str) -> list[str]:
     """What the runs of ``frame`` trained on, from their provenance.json: the runs sharing a code
     version, CPU, CPU flags, torch and precision named together; those made before runs recorded it
     counted."""
-    runs = frame.drop_duplicates("run")
-    recorded = runs.dropna(subset=["commit"])
+    recorded, missing = split_by_provenance(frame.drop_duplicates("run"))
     fields = ["commit", "cpu", "cpu_flags", "torch", "precision"]
     parts = [f"{', '.join(f'`{r}`' for r in group['run'])} at `{commit}` on {cpu} (flags {flags}; torch {torch}; "
-             f"{precision})" for (commit, cpu, flags, torch, precision), group in recorded.groupby(fields, sort=False)]
-    if len(runs) > len(recorded):
-        parts.append(f"{'all ' if recorded.empty else 'the other '}{len(runs) - len(recorded)} trained before runs "
-                     "recorded it")
+             f"{precision})" for (commit, cpu, flags, torch, precision), group
+             in recorded.groupby(fields, sort=False, dropna=False)]
+    if missing:
+        parts.append(f"{'all ' if recorded.empty else 'the other '}{missing} {UNRECORDED}")
     return [f"What {whose} trained on (`provenance.json`): " + "; ".join(parts) + ".", ""] if parts else []
 
 
