@@ -323,6 +323,8 @@ def test_our_runs_beside_the_authors_name_what_they_trained_on(tmp_path):
     text = evidence.render(tmp_path).split("## Our A-SILfD against the authors' code")[1]
     assert (f"What our runs trained on (`provenance.json`): `h_fp32_20` at `{commit}` on {cpu} (flags {flags}; "
             f"torch {torch}; fp32); the other 1 trained before runs recorded it.") in text
+    # 2 runs against the first reference file's 5: the exact two-sided p is at least 2 / C(7, 2) = 0.095
+    assert "With so few runs the two-sided Mann-Whitney p cannot fall below 0.10 at 2 against 5" in text
 
 
 def test_a_switch_is_compared_seed_by_seed_from_the_first_evaluation_that_differs(tmp_path):

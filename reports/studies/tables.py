@@ -31,6 +31,9 @@ SMALL_SAMPLE_NOTE = ("with three runs a percentile bootstrap's interval is about
                      "far less than 95%, and the IQM of three runs is their mean")
 """why the tables give a t-interval and every run's value rather than bootstrap intervals and an IQM"""
 
+FEW = 5
+"""runs a side at or below which a comparison table says what its p and bootstrap interval cannot show"""
+
 ORDERING_P = 0.05
 """one-sided rank-test level an ordering must also pass: with 3 runs a side only complete
 separation does (exact p = 1/20), so a bootstrap interval of a few runs, which collapses to
@@ -202,6 +205,11 @@ def comparison_table(groups: Sequence[tuple[str, pd.DataFrame]], windows: Sequen
                      f"{fmt(c['mean_b'])} | {fmt(c['diff'])} [{fmt(c['diff_lo'])}, {fmt(c['diff_hi'])}] | "
                      f"{c['p_mannwhitney']:.2f} | {c['p_improve']:.2f} [{c['p_improve_lo']:.2f}, "
                      f"{c['p_improve_hi']:.2f}] |")
+    sizes = sorted({(c["n_a"], c["n_b"]) for *_, c in comparisons if c is not None and min(c["n_a"], c["n_b"]) <= FEW})
+    if sizes:
+        floors = ", ".join(f"{min(1.0, 2 * smallest_p(n_a, n_b)):.2f} at {n_a} against {n_b}" for n_a, n_b in sizes)
+        lines += ["", f"With so few runs the two-sided Mann-Whitney p cannot fall below {floors}, and P({name_a} > "
+                  f"{name_b})'s percentile-bootstrap interval spans about what the runs span: it covers less than 95%."]
     return lines
 
 
