@@ -208,8 +208,7 @@ def read_trial(trial_dir: Path, listed: dict[str, Any]) -> tuple[dict[str, Any],
     except (OSError, HarnessError) as e:
         segments = []
         errors.append(f"{PROVENANCE_FILE} unreadable ({e})")
-    for name in PROVENANCE_FIELDS:
-        row[name] = summary(segments, name) or None
+    row.update(provenance_fields(segments))
     row["eval_every"] = run.get("eval_every")
     row["eval_episodes"] = run.get("eval_episodes")
     status: dict[str, Any] = {}
@@ -342,6 +341,11 @@ def load_sweep(path: str | Path) -> SweepResults:
         raise HarnessError(f"sweep {name!r} at {path} has no evaluations yet "
                            f"({len(trials)} trials: {', '.join(f'{n} {s}' for s, n in counts.items())}{first})")
     return SweepResults(name, path, meta, trials, evals_frame(trials, evals))
+
+
+def provenance_fields(segments: list[dict[str, Any]]) -> dict[str, str | None]:
+    """A run's ``PROVENANCE_FIELDS`` from its provenance.json segments (None where unrecorded)."""
+    return {name: summary(segments, name) or None for name in PROVENANCE_FIELDS}
 
 
 UNRECORDED = "trained before runs recorded it"

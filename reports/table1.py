@@ -132,17 +132,17 @@ def table1(results: SweepResults, basic_rewards: dict[str, float] | None = None)
         step = surpass_step(common["x"].to_numpy(), common["mean"].to_numpy(), basic[task])
         performance = final / basic[task]
         # each seed's own curve by the same rules, to the same end: the spread behind the seed mean
-        per_seed = seed_curves(evals)
-        per_seed = per_seed[per_seed.index <= common["x"].iloc[-1]]
+        wide = seed_curves(evals)
+        per_seed = {seed: wide.loc[wide.index <= common["x"].iloc[-1], seed].dropna() for seed in wide.columns}
         rows.append({**row, "at_step": int(common["x"].iloc[-1]), "final_return": final,
                      "performance": performance, "surpass_step": math.nan if step is None else step,
                      "ours": f"{performance:.2f}/{format_steps(step)}",
-                     "seeds": " / ".join(str(seed) for seed in per_seed.columns),
-                     "performance_per_seed": " / ".join(f"{per_seed[seed].dropna().iloc[-1] / basic[task]:.2f}"
-                                                        for seed in per_seed.columns),
+                     "seeds": " / ".join(str(seed) for seed in per_seed),
+                     "performance_per_seed": " / ".join(f"{curve.iloc[-1] / basic[task]:.2f}"
+                                                        for curve in per_seed.values()),
                      "surpass_per_seed": " / ".join(
                          format_steps(surpass_step(curve.index.to_numpy(), curve.to_numpy(), basic[task]))
-                         for curve in (per_seed[seed].dropna() for seed in per_seed.columns))})
+                         for curve in per_seed.values())})
     frame = pd.DataFrame(rows)
     order = sorted({(m, a, v) for m, a, v in zip(frame["method"], frame["algo"], frame["variant"])},
                    key=lambda t: method_sort_key(t[1], t[2]))

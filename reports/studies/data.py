@@ -17,9 +17,9 @@ import pandas as pd
 import yaml
 
 from harness.core.errors import HarnessError
-from harness.core.provenance import read_provenance, summary
+from harness.core.provenance import read_provenance
 from harness.core.rundir import CONFIG_FILE, METRICS_FILE, read_status, recorded_run_keys
-from reports.load import PRETRAINED, PROVENANCE_FIELDS, RETURN, SweepResults, load_sweep
+from reports.load import PRETRAINED, PROVENANCE_FIELDS, RETURN, SweepResults, load_sweep, provenance_fields
 from reports.studies.study import Source, Study
 
 OPTIONAL_COLUMNS = {"pretrained": PRETRAINED, "insertions": "buffer/insertions", "size_e": "buffer/size_e"}
@@ -41,13 +41,12 @@ def read_run(run_dir: Path) -> pd.DataFrame:
     run, params = config["run"], config["params"]
     metrics = pd.read_csv(run_dir / METRICS_FILE)
     hidden = "×".join(map(str, params.get("hidden", [])))
-    segments = read_provenance(run_dir)
     return pd.DataFrame({
         "run": run_dir.name, "source": "ours", "algo": run["algo"], "task": run["task"],
         "method": run_dir.name.split(f"_{run['task']}_")[0],
         "demos": run["demos"], "seed": int(run["seed"]), "precision": recorded_run_keys(run)["precision"],
         "hidden": hidden, "budget": int(run["steps"]), "compiled": bool(run.get("compile", False)),
-        **{name: summary(segments, name) or None for name in PROVENANCE_FIELDS},
+        **provenance_fields(read_provenance(run_dir)),
         "step": metrics["step"].astype(int), "return": metrics[RETURN].astype(float),
         **{name: metrics[column].astype(float) if column in metrics else np.nan
            for name, column in OPTIONAL_COLUMNS.items()},
