@@ -16,9 +16,11 @@ import numpy as np
 import pytest
 
 from harness.cli import main
+from harness.core.locks import DirectoryLock, LockedError
 from harness.core.tasks import TASKS
 from harness.demos import DemoError, ensure_demos, load_demo_file, load_demos
 from harness.demos.canonical import FORMAT, canonical_arrays, save_canonical
+from harness.demos.fetch import fetch_source
 from harness.demos.generate import Snapshot, choose_snapshots
 from harness.demos.sources import SOURCES, select_sources
 from tests.conftest import DEMOS_DIR
@@ -149,6 +151,38 @@ def test_fetch_from_a_file_url_mirror(capsys, tmp_path, upstream):
                              "--base-url", upstream.as_uri(), "--demos-dir", tmp_path / "demos")
     assert code == 0 and statuses(out) == ["downloaded"], err
     assert load_demos("imperfect", TASKS["Ant-v5"], tmp_path / "demos").num_episodes == 4
+
+
+def test_a_fetch_waits_for_another_processs_fetch_into_the_store_and_finds_its_file(tmp_path):
+    # Two runs started together on a fresh machine both fetch the same file: the second waits
+    # for the first and then finds it present, rather than failing or downloading it again
+    # (the base URL is a closed port, so a second download would raise).
+    store = tmp_path / "store"
+    store.mkdir()
+    other = DirectoryLock(store, "demos store").acquire()
+
+    def other_finishes() -> None:
+        dest = store / HOPPER_EXPERT.folder / HOPPER_EXPERT.filename
+        dest.parent.mkdir()
+        shutil.copy(SHARED / HOPPER_EXPERT.folder / HOPPER_EXPERT.filename, dest)
+        other.release()
+
+    finish = threading.Timer(0.5, other_finishes)
+    finish.start()
+    result = fetch_source(HOPPER_EXPERT, store, f"http://127.0.0.1:{closed_port()}")
+    finish.join()
+    assert result.status == "present"
+
+
+def test_a_fetch_gives_up_waiting_for_the_store_naming_its_holder(tmp_path, monkeypatch):
+    monkeypatch.setattr("harness.demos.fetch.STORE_WAIT_S", 0.3)
+    store = tmp_path / "store"
+    store.mkdir()
+    held = DirectoryLock(store, "demos store").acquire()
+    with pytest.raises(LockedError, match=rf"in use by process {os.getpid()} \(waited 0.3 s\)"):
+        fetch_source(HOPPER_EXPERT, store, f"http://127.0.0.1:{closed_port()}")
+    held.release()
+    assert all_files(store) == []
 
 
 def test_fetch_replaces_a_corrupt_file_of_the_same_name(capsys, tmp_path, upstream, serve):

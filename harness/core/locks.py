@@ -3,8 +3,10 @@ directory, a demos store.
 
 The lock is ``flock`` on the directory itself, so it adds no file to the tree and the operating
 system releases it when the holder exits, however it dies (SIGKILL included): no stale lock is
-ever left to clean up. A second writer is refused at once with the holder's pid, which Linux
-lists in ``/proc/locks`` (elsewhere the message says "another process"). Where the file system
+ever left to clean up. A second writer is refused with the holder's pid, which Linux lists in
+``/proc/locks`` (elsewhere the message says "another process"): at once, or after waiting up to
+``wait_s`` for the holder to finish (a demonstration fetch, which two runs started together both
+need, waits; a run, sweep or study directory refuses at once). Where the file system
 cannot lock a directory (NFS emulates ``flock`` with write locks), an empty ``.lock`` file in it
 is locked instead.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -22,6 +25,8 @@ from harness.core.files import remove_stale_temporaries
 
 FALLBACK_FILE = ".lock"
 """the file locked instead where a directory cannot be (NFS)"""
+POLL_S = 0.1
+"""how often a waiting writer tries the lock again"""
 
 
 class LockedError(HarnessError):
@@ -51,7 +56,23 @@ class DirectoryLock:
         self.directory, self.what = Path(directory), what
         self._fd: int | None = None
 
-    def acquire(self) -> DirectoryLock:
+    def acquire(self, wait_s: float = 0.0) -> DirectoryLock:
+        """Take the lock, trying again every ``POLL_S`` for up to ``wait_s`` while another
+        process holds it."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            self._fd, holder = self._try_lock()
+            if self._fd is not None:
+                return self
+            if time.monotonic() >= deadline:
+                waited = f" (waited {wait_s:g} s)" if wait_s > 0 else ""
+                by = f"process {holder}" if holder is not None else "another process"
+                raise LockedError(f"{self.what} {self.directory} is in use by {by}{waited}; wait for it "
+                                  "to end (or stop it) before writing there")
+            time.sleep(POLL_S)
+
+    def _try_lock(self) -> tuple[int | None, int | None]:
+        """(a descriptor holding the lock, None), or (None, the holder's pid if known)."""
         fd = os.open(self.directory, os.O_RDONLY | os.O_DIRECTORY)
         try:
             try:
@@ -65,11 +86,8 @@ class DirectoryLock:
         except BlockingIOError:
             holder = lock_holder(fd)
             os.close(fd)
-            by = f"process {holder}" if holder is not None else "another process"
-            raise LockedError(f"{self.what} {self.directory} is in use by {by}; wait for it to end "
-                              "(or stop it) before writing there") from None
-        self._fd = fd
-        return self
+            return None, holder
+        return fd, None
 
     def release(self) -> None:
         if self._fd is not None:
@@ -81,8 +99,9 @@ class DirectoryLock:
 
 
 @contextlib.contextmanager
-def locked(directory: Path | str, what: str) -> Iterator[None]:
-    """Hold ``directory``'s lock for the block; a directory that does not exist yet is created
+def locked(directory: Path | str, what: str, wait_s: float = 0.0) -> Iterator[None]:
+    """Hold ``directory``'s lock for the block (waiting up to ``wait_s`` for another holder to
+    let go); a directory that does not exist yet is created
     for it (with its parents) and removed again if the block fails leaving it empty. The hidden temporary files a
     killed writer left in it and its folders are removed first."""
     directory = Path(directory)
@@ -90,7 +109,7 @@ def locked(directory: Path | str, what: str) -> Iterator[None]:
     directory.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(directory, what)
     try:
-        lock.acquire()
+        lock.acquire(wait_s)
         for folder in (directory, *(p for p in directory.iterdir() if p.is_dir())):
             remove_stale_temporaries(folder)  # a killed writer's (a download's, a sweep.json's)
         yield

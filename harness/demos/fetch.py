@@ -29,6 +29,9 @@ from harness.demos.sources import DemoSource, resolve_base_url
 TIMEOUT_S = 30.0
 DEADLINE_S = 600.0
 """the most one file's download may take, however the server trickles (the largest is 4 MB)"""
+STORE_WAIT_S = DEADLINE_S + 2 * TIMEOUT_S
+"""how long a fetch waits for another process's fetch into the same store (two runs started
+together): long enough for that one file's download to finish or fail"""
 CHUNK = 1 << 16
 SCHEMES = ("http", "https", "file")
 
@@ -96,8 +99,9 @@ def download_verified(url: str, dest: Path, sha256: str, size: int) -> None:
 def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = None) -> FetchResult:
     """One paper file into ``demos_dir/<folder>/<upstream name>``, unless already verified, or
     unless the folder holds another file for the task (an imported or generated set, which a
-    second file would make ambiguous)."""
-    with locked(demos_dir, "demos store"):
+    second file would make ambiguous). Another process fetching into the store is waited for, and
+    its file then found present."""
+    with locked(demos_dir, "demos store", wait_s=STORE_WAIT_S):
         return _fetch_source(source, Path(demos_dir), base_url)
 
 
