@@ -82,6 +82,16 @@ class Actor(nn.Module):
 CRITIC_INITS = ("authors", "linear")
 
 
+def ensemble_affine(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """x (E, B, in) @ weight (E, in, out) + bias (E, 1, out). With one output unit, as a critic's
+    last layer, an elementwise product and sum: the batched product with one column runs a
+    general matrix kernel for what is a matrix-vector product, 5x slower on an AMD EPYC Zen 5
+    (2026-12-24), forward and backward (BENCHMARKS.md)."""
+    if weight.shape[-1] == 1:
+        return torch.linalg.vecdot(x, weight.mT).unsqueeze(-1) + bias
+    return torch.baddbmm(bias, x, weight)
+
+
 class EnsembleLinear(nn.Module):
     """N independent linear layers: weight (N, in, out), bias (N, 1, out).
 
@@ -113,19 +123,78 @@ class EnsembleLinear(nn.Module):
                 self.weight[member].copy_(w.T)
         nn.init.uniform_(self.bias, -bound, bound)
 
-    def forward(
-        self, x: torch.Tensor, members: torch.Tensor | None = None, detach: bool = False
-    ) -> torch.Tensor:
-        # x: (E, B, in) → (E, B, out), E = N or len(members)
+    def members(self, members: torch.Tensor | None = None,
+                detach: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """The weight and bias of ``members`` (all if None), detached from autograd if asked."""
         weight, bias = self.weight, self.bias
         if members is not None:
             weight, bias = weight[members], bias[members]
         if detach:
             weight, bias = weight.detach(), bias.detach()
+        return weight, bias
+
+    def forward(
+        self, x: torch.Tensor, members: torch.Tensor | None = None, detach: bool = False
+    ) -> torch.Tensor:
+        # x: (E, B, in) → (E, B, out), E = N or len(members)
+        weight, bias = self.members(members, detach)
         if self.output and torch.is_autocast_enabled(x.device.type):
             with torch.autocast(x.device.type, enabled=False):
-                return torch.baddbmm(bias, x.float(), weight)
-        return torch.baddbmm(bias, x, weight)
+                return ensemble_affine(x.float(), weight, bias)
+        return ensemble_affine(x, weight, bias)
+
+
+class OneHiddenLayer(torch.autograd.Function):
+    """E critics of one hidden layer, Q = relu(x W1 + b1) w2 + b2 with x = [s, a], and the
+    backward in closed form.
+
+    obs (B, s), act (B, a) are every critic's input; W1 (E, s + a, H), b1 (E, 1, H),
+    w2 (E, H, 1), b2 (E, 1, 1); the output is (E, B). The output layer has one unit, so with
+    g = ∂L/∂Q (E, B) and the ReLU mask M = 1[h > 0] (E, B, H) the gradient at the hidden layer,
+    g ⊗ w2 ⊙ M, factors and is never written out:
+
+        ∂L/∂W1 = w2ᵀ ⊙ ((x ⊙ g)ᵀ M)     ∂L/∂b1 = w2ᵀ ⊙ (gᵀ M)     (one batched product: x with a 1 column)
+        ∂L/∂w2 = hᵀ g                   ∂L/∂b2 = Σ_B g
+        ∂L/∂x  = Σ_E g ⊙ ((W1 ⊙ w2ᵀ) Mᵀ)ᵀ,  only the rows of x that need it (the actor's: a)
+
+    Autograd writes g ⊗ w2 out, masks it (ReLU's backward) and multiplies it: two more passes
+    over the (E, B, H) activations, 2.6 MB each for ten critics at H = 256, which is where the
+    update's time goes. ∂L/∂x is taken transposed, with the small dimension as the product's
+    rows, which ran 1.6x faster than the plain orientation on an AMD EPYC Zen 5 (2026-12-24).
+    The gradients agree with autograd's to float32 rounding (tests/test_networks.py). Float32
+    only: under bf16 autocast the layers run at different precisions and the plain path runs.
+    """
+
+    @staticmethod
+    def forward(ctx, obs: torch.Tensor, act: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor,
+                w2: torch.Tensor, b2: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([obs, act], dim=-1)
+        h = torch.baddbmm(b1, x.expand(len(w1), *x.shape), w1).relu_()
+        ctx.save_for_backward(x, w1, w2, h)
+        ctx.obs_dim = obs.shape[-1]
+        return ensemble_affine(h, w2, b2).squeeze(-1)
+
+    @staticmethod
+    def backward(ctx, g: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        x, w1, w2, h = ctx.saved_tensors
+        mask = torch.sign(h)  # 1 where the ReLU passed, 0 where it cut (h ≥ 0)
+        wants_obs, wants_act, wants_w1, wants_b1, wants_w2, wants_b2 = ctx.needs_input_grad
+        g_obs = g_act = g_w1 = g_b1 = g_w2 = g_b2 = None
+        if wants_w1 or wants_b1:
+            x1 = torch.cat([x, x.new_ones(len(x), 1)], dim=1)  # (B, in + 1): the bias's row too
+            both = torch.bmm((x1 * g.unsqueeze(-1)).mT, mask) * w2.mT
+            g_w1, g_b1 = both[:, :-1], both[:, -1:]
+        if wants_w2:
+            g_w2 = (h * g.unsqueeze(-1)).sum(dim=1).unsqueeze(-1)  # hᵀ g, not a one-column product
+        if wants_b2:
+            g_b2 = g.sum(dim=1).view(-1, 1, 1)
+        if wants_obs or wants_act:
+            first = 0 if wants_obs else ctx.obs_dim
+            last = x.shape[-1] if wants_act else ctx.obs_dim
+            g_x = (torch.bmm(w1[:, first:last] * w2.mT, mask.mT) * g.unsqueeze(1)).sum(dim=0).T
+            g_obs = g_x[:, :ctx.obs_dim] if wants_obs else None
+            g_act = g_x[:, ctx.obs_dim - first:] if wants_act else None
+        return g_obs, g_act, g_w1, g_b1, g_w2, g_b2
 
 
 class CriticEnsemble(nn.Module):
@@ -156,6 +225,9 @@ class CriticEnsemble(nn.Module):
         detach_params: bool = False,
     ) -> torch.Tensor:
         count = self.ensemble_size if members is None else len(members)
+        if len(self.layers) == 2 and not torch.is_autocast_enabled(obs.device.type):
+            hidden, output = (layer.members(members, detach_params) for layer in self.layers)
+            return OneHiddenLayer.apply(obs, act, *hidden, *output)
         x = torch.cat([obs, act], dim=-1)  # (B, obs_dim + act_dim)
         x = x.unsqueeze(0).expand(count, *x.shape)  # (E, B, in)
         for i, layer in enumerate(self.layers):

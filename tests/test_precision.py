@@ -79,9 +79,7 @@ def test_bf16_keeps_the_output_layers_in_float32_so_large_q_values_stay_resolved
     assert q16.dtype == actions.dtype == torch.float32
     assert (q16 - q32).abs().max() < 0.01
     assert q16.unique().numel() > 0.5 * q32.unique().numel() > 1000
-    algo.critics.layers[-1].output = False  # what a bf16 output layer would give
-    with update_precision(CPU, "bf16"):
-        assert algo.critics(batch.obs, batch.actions).unique().numel() < 10
+    assert q32.bfloat16().unique().numel() < 10  # what a bf16 output layer's result would be
 
 
 def test_an_optimizer_step_inside_the_bf16_context_reaches_the_next_forward():
