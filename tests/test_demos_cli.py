@@ -169,9 +169,11 @@ def test_a_fetch_waits_for_another_processs_fetch_into_the_store_and_finds_its_f
 
     finish = threading.Timer(0.5, other_finishes)
     finish.start()
-    result = fetch_source(HOPPER_EXPERT, store, f"http://127.0.0.1:{closed_port()}")
+    told: list[str] = []
+    result = fetch_source(HOPPER_EXPERT, store, f"http://127.0.0.1:{closed_port()}", log=told.append)
     finish.join()
     assert result.status == "present"
+    assert told == [f"demos store {store} is in use by process {os.getpid()}; waiting up to 660 s for it"]
 
 
 def test_a_fetch_gives_up_waiting_for_the_store_naming_its_holder(tmp_path, monkeypatch):

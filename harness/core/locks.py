@@ -17,7 +17,7 @@ import contextlib
 import fcntl
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from harness.core.errors import HarnessError
@@ -56,19 +56,23 @@ class DirectoryLock:
         self.directory, self.what = Path(directory), what
         self._fd: int | None = None
 
-    def acquire(self, wait_s: float = 0.0) -> DirectoryLock:
+    def acquire(self, wait_s: float = 0.0, on_wait: Callable[[str], None] | None = None) -> DirectoryLock:
         """Take the lock, trying again every ``POLL_S`` for up to ``wait_s`` while another
-        process holds it."""
+        process holds it; ``on_wait`` is told once, when the waiting starts."""
         deadline = time.monotonic() + wait_s
+        told = False
         while True:
             self._fd, holder = self._try_lock()
             if self._fd is not None:
                 return self
+            by = f"process {holder}" if holder is not None else "another process"
             if time.monotonic() >= deadline:
                 waited = f" (waited {wait_s:g} s)" if wait_s > 0 else ""
-                by = f"process {holder}" if holder is not None else "another process"
                 raise LockedError(f"{self.what} {self.directory} is in use by {by}{waited}; wait for it "
                                   "to end (or stop it) before writing there")
+            if on_wait is not None and not told:
+                on_wait(f"{self.what} {self.directory} is in use by {by}; waiting up to {wait_s:g} s for it")
+                told = True
             time.sleep(POLL_S)
 
     def _try_lock(self) -> tuple[int | None, int | None]:
@@ -99,9 +103,10 @@ class DirectoryLock:
 
 
 @contextlib.contextmanager
-def locked(directory: Path | str, what: str, wait_s: float = 0.0) -> Iterator[None]:
+def locked(directory: Path | str, what: str, wait_s: float = 0.0,
+           on_wait: Callable[[str], None] | None = None) -> Iterator[None]:
     """Hold ``directory``'s lock for the block (waiting up to ``wait_s`` for another holder to
-    let go); a directory that does not exist yet is created
+    let go, telling ``on_wait``); a directory that does not exist yet is created
     for it (with its parents) and removed again if the block fails leaving it empty. The hidden temporary files a
     killed writer left in it and its folders are removed first."""
     directory = Path(directory)
@@ -109,7 +114,7 @@ def locked(directory: Path | str, what: str, wait_s: float = 0.0) -> Iterator[No
     directory.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(directory, what)
     try:
-        lock.acquire(wait_s)
+        lock.acquire(wait_s, on_wait)
         for folder in (directory, *(p for p in directory.iterdir() if p.is_dir())):
             remove_stale_temporaries(folder)  # a killed writer's (a download's, a sweep.json's)
         yield

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import http.client
+import sys
 import time
 import urllib.error
 import urllib.parse
@@ -96,12 +97,17 @@ def download_verified(url: str, dest: Path, sha256: str, size: int) -> None:
                              "the file was not kept")
 
 
-def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = None) -> FetchResult:
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = None,
+                 log: Callable[[str], None] | None = _stderr) -> FetchResult:
     """One paper file into ``demos_dir/<folder>/<upstream name>``, unless already verified, or
     unless the folder holds another file for the task (an imported or generated set, which a
     second file would make ambiguous). Another process fetching into the store is waited for, and
-    its file then found present."""
-    with locked(demos_dir, "demos store", wait_s=STORE_WAIT_S):
+    its file then found present (``log`` is told that it waits)."""
+    with locked(demos_dir, "demos store", wait_s=STORE_WAIT_S, on_wait=log):
         return _fetch_source(source, Path(demos_dir), base_url)
 
 
@@ -133,7 +139,7 @@ def fetch_sources(sources: list[DemoSource], demos_dir: Path, base_url: str | No
     """Every source in turn; the first failure stops (files already fetched stay)."""
     results = []
     for source in sources:
-        result = fetch_source(source, demos_dir, base_url)
+        result = fetch_source(source, demos_dir, base_url, log)
         if log is not None:
             note = (f" (another set is installed: {result.path.name}; remove it to fetch the paper's)"
                     if result.status == "skipped" else "")

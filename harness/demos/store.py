@@ -85,7 +85,7 @@ def ensure_demos(spec: str, task: TaskSpec, demos_dir: Path | str | None = None,
                 log(f"demos: fetching the paper's {missing.quality} demonstrations for {task.env_id} "
                     f"({source.filename}) from {resolve_base_url(base_url)} into {demos_dir}")
             try:
-                fetch_source(source, demos_dir, base_url)
+                fetch_source(source, demos_dir, base_url, log)
             except FetchError as e:
                 raise FetchError(f"{e}; {fetch_fix_hint(task, missing.quality)}") from None
             fetched.add(missing.quality)
