@@ -224,10 +224,10 @@ class CriticEnsemble(nn.Module):
         members: torch.Tensor | None = None,
         detach_params: bool = False,
     ) -> torch.Tensor:
-        count = self.ensemble_size if members is None else len(members)
         if len(self.layers) == 2 and not torch.is_autocast_enabled(obs.device.type):
             hidden, output = (layer.members(members, detach_params) for layer in self.layers)
-            return OneHiddenLayer.apply(obs, act, *hidden, *output)
+            return OneHiddenLayer.apply(obs, act, *hidden, *output)  # the backward in closed form
+        count = self.ensemble_size if members is None else len(members)
         x = torch.cat([obs, act], dim=-1)  # (B, obs_dim + act_dim)
         x = x.unsqueeze(0).expand(count, *x.shape)  # (E, B, in)
         for i, layer in enumerate(self.layers):
