@@ -175,9 +175,10 @@ class OneHiddenLayer(torch.autograd.Function):
         return ensemble_affine(h, w2, b2).squeeze(-1)
 
     @staticmethod
+    @torch.autograd.function.once_differentiable  # no second derivatives: an error, not silently wrong
     def backward(ctx, g: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
         x, w1, w2, h = ctx.saved_tensors
-        mask = torch.sign(h)  # 1 where the ReLU passed, 0 where it cut (h ≥ 0)
+        mask = torch.sign(h)  # h = relu(·) ≥ 0: 1 where the ReLU passed, 0 where it cut
         wants_obs, wants_act, wants_w1, wants_b1, wants_w2, wants_b2 = ctx.needs_input_grad
         g_obs = g_act = g_w1 = g_b1 = g_w2 = g_b2 = None
         if wants_w1 or wants_b1:

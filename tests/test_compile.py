@@ -18,10 +18,11 @@ from tests.test_sweep import write_sweep
 from tests.test_trainer import metrics, tiny_run, train
 
 
-def critic_loss_and_grads(algo_name: str, compiled: bool) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
+def critic_loss_and_grads(algo_name: str, compiled: bool,
+                          params: dict | None = None) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
     task = get_task("Hopper-v5")
     entry = get_algo(algo_name)
-    algo = entry.cls(task.obs_dim, task.act_dim, 1.0, entry.make_config(task, {}), seed=0)
+    algo = entry.cls(task.obs_dim, task.act_dim, 1.0, entry.make_config(task, params or {}), seed=0)
     if compiled:
         algo.compile_update()
         assert is_compiled(algo.critic_loss)
@@ -38,10 +39,12 @@ def is_compiled(method) -> bool:
     return hasattr(method, "_torchdynamo_orig_callable")  # what torch.compile's wrapper carries
 
 
-@pytest.mark.parametrize("algo", ["asilfd", "redq", "opolo", "sail"])  # a critic subset; OPOLO adds a term
-def test_compiled_critic_loss_equals_eager_on_one_batch_and_draws_the_same_noise(algo):
-    eager_loss, eager_grads, eager_rng = critic_loss_and_grads(algo, compiled=False)
-    loss, grads, rng = critic_loss_and_grads(algo, compiled=True)
+# A critic subset; OPOLO adds a term; one hidden layer runs the critics' closed-form backward.
+@pytest.mark.parametrize("algo, params", [("asilfd", None), ("redq", None), ("opolo", None), ("sail", None),
+                                          ("asilfd", {"hidden": [256]})])
+def test_compiled_critic_loss_equals_eager_on_one_batch_and_draws_the_same_noise(algo, params):
+    eager_loss, eager_grads, eager_rng = critic_loss_and_grads(algo, compiled=False, params=params)
+    loss, grads, rng = critic_loss_and_grads(algo, compiled=True, params=params)
     assert loss.item() == pytest.approx(eager_loss.item(), rel=1e-5)
     for a, b in zip(eager_grads, grads):
         torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-6)

@@ -67,7 +67,8 @@ def fused_q(critics, obs, act, members=None, detach=False):
     return critics(obs, act, members, detach_params=detach)
 
 
-@pytest.mark.parametrize("wants_params, wants", [(True, ""), (False, "act"), (False, "obs+act"), (True, "act")])
+@pytest.mark.parametrize("wants_params, wants", [(True, ""), (False, "act"), (False, "obs"), (False, "obs+act"),
+                                                 (True, "act")])
 def test_the_closed_form_backward_gives_autograds_gradients_to_float32_rounding(wants_params, wants):
     # The critic update (parameters), the actor update (the action only), and any mix.
     critics, obs, act, upstream = setup()
@@ -107,3 +108,28 @@ def test_a_one_unit_output_layer_as_product_and_sum_matches_the_batched_product(
     diff = (ensemble_affine(x, weight, bias) - torch.baddbmm(bias, x, weight)).abs()
     assert ensemble_affine(x, weight, bias).shape == (E, B, 1)
     assert (diff <= 2 * (H + 1) * EPS * terms).all()
+
+
+def test_a_subset_of_members_gets_autograds_gradients_too():
+    # TD3's actor reads the first critic only (members [0], parameters detached); the REDQ target
+    # draws M of N, repeats allowed by the index.
+    critics, obs, act, _ = setup(4)
+    for members, detach in ((torch.tensor([0]), True), (torch.tensor([7, 2, 2]), False)):
+        upstream = torch.randn(len(members), B)
+        grads = []
+        for q_fn in (fused_q, plain_q):
+            a = act.clone().requires_grad_()
+            q = q_fn(critics, obs, a, members, detach)
+            params = [] if detach else list(critics.parameters())
+            grads.append(torch.autograd.grad((q * upstream).sum(), [*params, a]))
+        for got, expected in zip(*grads):
+            scale = expected.abs().max()
+            assert (got - expected).abs().max() <= 2 * (B + H + E) * EPS * scale * len(members)
+
+
+def test_second_derivatives_through_the_closed_form_are_refused_not_wrong():
+    critics, obs, act, _ = setup(5)
+    a = act.clone().requires_grad_()
+    (g,) = torch.autograd.grad(critics(obs, a).sum(), a, create_graph=True)
+    with pytest.raises(RuntimeError, match="does not require grad|differentiate twice"):
+        torch.autograd.grad(g.sum(), a)

@@ -79,7 +79,17 @@ def test_bf16_keeps_the_output_layers_in_float32_so_large_q_values_stay_resolved
     assert q16.dtype == actions.dtype == torch.float32
     assert (q16 - q32).abs().max() < 0.01
     assert q16.unique().numel() > 0.5 * q32.unique().numel() > 1000
-    assert q32.bfloat16().unique().numel() < 10  # what a bf16 output layer's result would be
+    # What a bf16 output layer gives: its product in bf16, so with |Q| ≈ 300 built by the product
+    # (zero bias) every value lands on bf16's grid (spacing 2 at 300); the float32 layer's do not.
+    with torch.no_grad():
+        algo.critics.layers[-1].bias.zero_()
+        algo.critics.layers[-1].weight *= 300.0 / algo.critics(batch.obs, batch.actions).abs().mean()
+    with update_precision(CPU, "bf16"):
+        kept = algo.critics(batch.obs, batch.actions)
+        algo.critics.layers[-1].output = False
+        rounded = algo.critics(batch.obs, batch.actions)
+    assert not torch.equal(kept, kept.bfloat16().float())
+    assert torch.equal(rounded, rounded.bfloat16().float())
 
 
 def test_an_optimizer_step_inside_the_bf16_context_reaches_the_next_forward():
