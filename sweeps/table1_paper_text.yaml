@@ -20,7 +20,7 @@ budgets:
 resources: {cpu: 1, gpu: 0}
 # float32 on every CPU: for this network it is the faster precision on an Intel Xeon with AMX
 # (238 against 145 env steps/s) and, since its backward is in closed form, on an AMD EPYC Zen 5
-# (411 against 361, two trials at once), the only one an AVX2-only CPU runs at speed, and one
+# (367 against 310, two trials at once), the only one an AVX2-only CPU runs at speed, and one
 # precision for every trial keeps the seeds comparable (bf16 was 1.7x faster on AMD Zen 4 with the
 # plain layers; BENCHMARKS.md).
 precision: fp32
