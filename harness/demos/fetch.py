@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import http.client
-import sys
 import time
 import urllib.error
 import urllib.parse
@@ -97,12 +96,8 @@ def download_verified(url: str, dest: Path, sha256: str, size: int) -> None:
                              "the file was not kept")
 
 
-def _stderr(message: str) -> None:
-    print(message, file=sys.stderr)
-
-
 def fetch_source(source: DemoSource, demos_dir: Path, base_url: str | None = None,
-                 log: Callable[[str], None] | None = _stderr) -> FetchResult:
+                 log: Callable[[str], None] | None = None) -> FetchResult:
     """One paper file into ``demos_dir/<folder>/<upstream name>``, unless already verified, or
     unless the folder holds another file for the task (an imported or generated set, which a
     second file would make ambiguous). Another process fetching into the store is waited for, and
