@@ -228,6 +228,11 @@ class CriticEnsemble(nn.Module):
         if len(self.layers) == 2 and not torch.is_autocast_enabled(obs.device.type):
             hidden, output = (layer.members(members, detach_params) for layer in self.layers)
             return OneHiddenLayer.apply(obs, act, *hidden, *output)  # the backward in closed form
+        return self.layer_by_layer(obs, act, members, detach_params)
+
+    def layer_by_layer(self, obs: torch.Tensor, act: torch.Tensor, members: torch.Tensor | None = None,
+                       detach_params: bool = False) -> torch.Tensor:
+        """``forward`` through each layer in turn, differentiated by autograd (any depth, bf16)."""
         count = self.ensemble_size if members is None else len(members)
         x = torch.cat([obs, act], dim=-1)  # (B, obs_dim + act_dim)
         x = x.unsqueeze(0).expand(count, *x.shape)  # (E, B, in)

@@ -15,13 +15,7 @@ E, B, OBS, ACT, H = 10, 64, 11, 3, 32
 
 def plain_q(critics: CriticEnsemble, obs, act, members=None, detach=False) -> torch.Tensor:
     """The layers one after another, each through autograd (no closed-form backward)."""
-    x = torch.cat([obs, act], dim=-1)
-    x = x.unsqueeze(0).expand(E if members is None else len(members), *x.shape)
-    for i, layer in enumerate(critics.layers):
-        x = layer(x, members, detach)
-        if i < len(critics.layers) - 1:
-            x = torch.relu(x)
-    return x.squeeze(-1)
+    return critics.layer_by_layer(obs, act, members, detach)
 
 
 def setup(seed: int = 0):
@@ -39,9 +33,9 @@ def rounding_bound(critics: CriticEnsemble, obs, act, upstream) -> dict[str, tor
     x = torch.cat([obs, act], dim=-1).double()
     w1, b1 = (p.detach().double() for p in (critics.layers[0].weight, critics.layers[0].bias))
     w2 = critics.layers[1].weight.detach().double()
-    mask = (torch.baddbmm(b1, x.expand(E, *x.shape), w1) > 0).double()  # (E, B, H)
+    h = torch.relu(torch.baddbmm(b1, x.expand(E, *x.shape), w1))  # (E, B, H), ≥ 0
+    mask = (h > 0).double()
     g, ax, aw1, aw2 = upstream.double().abs(), x.abs(), w1.abs(), w2.abs()
-    h = torch.relu(torch.baddbmm(b1, x.expand(E, *x.shape), w1)).abs()
     terms = {
         "w1": torch.einsum("bi,eb,ebj,ej->eij", ax, g, mask, aw2[..., 0]),
         "b1": torch.einsum("eb,ebj,ej->ej", g, mask, aw2[..., 0]).unsqueeze(1),
